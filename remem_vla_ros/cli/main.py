@@ -1,0 +1,66 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""``remem-vla``: one CLI with subcommands. Heavy imports happen inside each subcommand."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from remem_vla_ros.ros.trajectory_demo import run_demo
+    return run_demo(duration_s=args.duration, rate_hz=args.rate)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from remem_vla_ros.bench.mock_arm_jitter import run
+    return run(rates_hz=args.rate, duration_s=args.duration)
+
+
+def _docs(args: argparse.Namespace) -> int:
+    from remem_vla_ros.cli.docs import update_readme
+    return update_readme(args.write, check=args.check)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='remem-vla',
+        description='ReMem-VLA on a UR5 with ROS 2 Jazzy: tools around the policy.')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+
+    demo = sub.add_parser(
+        'demo', help='run the closed-loop demo',
+        description='Start mock_arm_node, drive it with a scripted 10 Hz trajectory client and '
+                    'print tracking error and rates. Runs in a private ROS domain on loopback.')
+    demo.add_argument('--duration', type=float, default=8.0, help='seconds of motion (default 8)')
+    demo.add_argument('--rate', type=float, default=125.0,
+                      help='mock arm control rate, Hz (default 125)')
+    demo.set_defaults(func=_demo)
+
+    bench = sub.add_parser('bench', help='benchmarks that print JSON')
+    bench_sub = bench.add_subparsers(dest='benchmark', required=True, metavar='BENCHMARK')
+    mock_arm = bench_sub.add_parser(
+        'mock-arm', help='mock arm /joint_states period jitter and CPU use',
+        description='Start mock_arm_node at each rate, record /joint_states for DURATION s, '
+                    'print one JSON object: period jitter p50/p99 and CPU use per node.')
+    mock_arm.add_argument('--rate', type=float, nargs='+', default=[125.0, 500.0],
+                          help='control rates to measure, Hz (default 125 500)')
+    mock_arm.add_argument('--duration', type=float, default=20.0,
+                          help='seconds per rate (default 20)')
+    mock_arm.set_defaults(func=_bench)
+
+    docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
+    docs.add_argument('--write', default='README.md', help='file to update (default README.md)')
+    docs.add_argument('--check', action='store_true',
+                      help='exit 1 if the file is out of date instead of writing it')
+    docs.set_defaults(func=_docs)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

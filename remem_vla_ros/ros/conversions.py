@@ -1,0 +1,73 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Message <-> pure-core conversions. No validation here: the cores judge what they receive."""
+from __future__ import annotations
+
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from remem_vla_ros.sim.mock_arm import MockArmState
+from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
+
+
+def time_to_seconds(stamp: Time | Duration) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def seconds_to_time(seconds: float) -> Time:
+    nanoseconds = int(round(seconds * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def seconds_to_duration(seconds: float) -> Duration:
+    nanoseconds = int(round(seconds * 1e9))
+    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def trajectory_command_from_msg(msg: JointTrajectory) -> TrajectoryCommand:
+    """Copy a JointTrajectory into the controller's plain form, sizes and all, unchecked."""
+    return TrajectoryCommand(
+        joint_names=list(msg.joint_names),
+        points=[TrajectoryPoint(
+            time_from_start=time_to_seconds(p.time_from_start),
+            positions=list(p.positions), velocities=list(p.velocities),
+            accelerations=list(p.accelerations), effort=list(p.effort))
+            for p in msg.points],
+        stamp=time_to_seconds(msg.header.stamp))
+
+
+def trajectory_msg_from_command(command: TrajectoryCommand) -> JointTrajectory:
+    """The inverse of trajectory_command_from_msg, for clients and tests."""
+    msg = JointTrajectory()
+    msg.header.stamp = seconds_to_time(command.stamp)
+    msg.joint_names = list(command.joint_names)
+    for p in command.points:
+        msg.points.append(JointTrajectoryPoint(
+            positions=[float(x) for x in p.positions],
+            velocities=[float(x) for x in p.velocities],
+            accelerations=[float(x) for x in p.accelerations],
+            effort=[float(x) for x in p.effort],
+            time_from_start=seconds_to_duration(p.time_from_start)))
+    return msg
+
+
+def joint_state_msg(state: MockArmState, stamp: Time) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = list(state.joint_names)
+    msg.position = state.positions.tolist()
+    msg.velocity = state.velocities.tolist()
+    return msg
+
+
+def tool0_pose_msg(state: MockArmState, stamp: Time, frame_id: str) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    p, q = state.tool0_position, state.tool0_orientation
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
+    return msg

@@ -1,0 +1,50 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Waiting on a ROS graph by what it reports (matched endpoints, ready services, messages).
+
+Discovery takes seconds; these helpers spin an executor until a condition holds or a deadline
+passes, so no caller ever sleeps and hopes.
+"""
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+from rclpy.client import Client
+from rclpy.executors import Executor
+from rclpy.publisher import Publisher
+
+
+class GraphTimeout(TimeoutError):
+    """A condition on the ROS graph did not hold before its deadline."""
+
+
+def spin_until(executor: Executor, condition: Callable[[], bool], timeout_s: float,
+               what: str) -> None:
+    """Spin ``executor`` until ``condition()`` is true.
+
+    :raises GraphTimeout: naming ``what`` if it is still false after ``timeout_s``.
+    """
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise GraphTimeout(f'timed out after {timeout_s:.1f} s waiting for {what}')
+        executor.spin_once(timeout_sec=0.02)
+
+
+def wait_for_subscribers(executor: Executor, publisher: Publisher, timeout_s: float = 15.0,
+                         count: int = 1) -> None:
+    spin_until(executor, lambda: publisher.get_subscription_count() >= count, timeout_s,
+               f'{count} subscriber(s) on {publisher.topic_name}')
+
+
+def wait_for_service(executor: Executor, client: Client, timeout_s: float = 15.0) -> None:
+    spin_until(executor, client.service_is_ready, timeout_s, f'service {client.srv_name}')
+
+
+def call_service(executor: Executor, client: Client, request: Any,
+                 timeout_s: float = 10.0) -> Any:
+    """Call a service that is ready and return its response."""
+    future = client.call_async(request)
+    spin_until(executor, future.done, timeout_s, f'a response from {client.srv_name}')
+    return future.result()

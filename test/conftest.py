@@ -1,0 +1,92 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The ROS test harness every test uses.
+
+- The session runs in a ROS graph of its own: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
+  per-session ROS_DOMAIN_ID, set before anything imports rclpy, inherited by every child.
+- ``ros``: an in-process probe node on a private rclpy Context with its own executor.
+- ``launch``: starts installed executables as processes, keeps their logs, always stops them,
+  and prints their logs when the test failed.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import tempfile
+
+import pytest
+
+from remem_vla_ros.ros.processes import isolate_ros_graph, NodeProcess
+
+# Before any rclpy import: the graph of this session stays on loopback in its own domain.
+DOMAIN_ID = isolate_ros_graph()
+os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='remem_vla_ros_roslog_'))
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    return (f'ROS graph: ROS_DOMAIN_ID={DOMAIN_ID}, '
+            f'ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}')
+
+
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    report = yield
+    setattr(item, f'report_{report.when}', report)
+    return report
+
+
+class RosProbe:
+    """A test node with its executor on a private Context; spins only when asked."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('test_probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, condition, timeout_s: float = 15.0, what: str = 'a condition') -> None:
+        from remem_vla_ros.ros.graph import spin_until
+        spin_until(self.executor, condition, timeout_s, what)
+
+    def spin_for(self, seconds: float) -> None:
+        """Process callbacks for a fixed time (to observe, never to synchronise)."""
+        import time
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def ros():
+    probe = RosProbe()
+    yield probe
+    probe.close()
+
+
+@pytest.fixture
+def launch(request: pytest.FixtureRequest, tmp_path: Path):
+    """Factory: ``launch('mock_arm_node', '--ros-args', ...)`` -> a running NodeProcess."""
+    started: list[NodeProcess] = []
+
+    def start(executable: str, *args: str) -> NodeProcess:
+        process = NodeProcess(executable, args, log_dir=tmp_path)
+        started.append(process)
+        return process
+
+    yield start
+    for process in started:
+        process.stop()
+    failed = any(getattr(getattr(request.node, f'report_{when}', None), 'failed', False)
+                 for when in ('setup', 'call'))
+    if failed:
+        for process in started:
+            print(f'----- log of {process.name} (pid {process.pid}) -----')
+            print(process.log()[-8000:])
