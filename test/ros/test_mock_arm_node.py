@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -17,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 from remem_vla_ros.ros.conversions import seconds_to_time, trajectory_msg_from_command
 from remem_vla_ros.ros.graph import call_service, wait_for_service, wait_for_subscribers
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
-from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
+from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES, UR5Kinematics
 
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
 RATE_HZ = 125.0
@@ -92,6 +93,30 @@ def test_joint_states_carry_all_joints_at_the_configured_rate(ros, client):
     assert np.all(periods > 0)
     assert np.median(periods) == pytest.approx(1.0 / RATE_HZ, rel=0.1)
     np.testing.assert_allclose(client.arm, HOME)
+
+
+def test_tool0_pose_is_the_fk_of_the_reported_joints(ros, client):
+    poses = {}
+
+    def on_pose(msg: PoseStamped) -> None:
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        p, o = msg.pose.position, msg.pose.orientation
+        poses[stamp] = (msg.header.frame_id, np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w]))
+
+    ros.node.create_subscription(PoseStamped, '/mock_arm_node/tool0_pose', on_pose, 100)
+    client.send(line_to(0.3, 1.0))
+    client.wait_still_at(HOME + 0.3)
+    ros.spin_for(0.2)
+    kinematics = UR5Kinematics()
+    matched = 0
+    for stamp, q in client.states:
+        if stamp in poses:
+            frame, pose = poses[stamp]
+            position, orientation = kinematics.tool0_pose(q[:6])
+            assert frame == 'base_link'
+            np.testing.assert_allclose(pose, np.concatenate([position, orientation]), atol=1e-9)
+            matched += 1
+    assert matched > 50
 
 
 def test_a_trajectory_from_another_process_is_tracked(ros, client):

@@ -209,9 +209,10 @@ def test_cubic_overshoot_past_a_position_limit_is_rejected(limits):
     controller = make_controller(limits)
     with pytest.raises(TrajectoryRejected) as error:
         controller.set_trajectory(TrajectoryCommand(
-            list(UR_JOINT_NAMES), [TrajectoryPoint(2.0, q0, v0), TrajectoryPoint(2.5, q1, [0.0] * 6)]),
-            0.0)
-    assert error.value.reason in (RejectReason.POSITION_LIMIT, RejectReason.VELOCITY_LIMIT)
+            list(UR_JOINT_NAMES),
+            [TrajectoryPoint(2.0, q0, v0), TrajectoryPoint(2.5, q1, [0.0] * 6)]), 0.0)
+    # The cubic peaks at 3.1445 rad, past the elbow's pi.
+    assert error.value.reason is RejectReason.POSITION_LIMIT
 
 
 def test_measured_state_lags_by_the_servo_delay(limits):
