@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 import tempfile
+import time
 
 import pytest
 
@@ -20,6 +21,8 @@ from remem_vla_ros.ros.processes import isolate_ros_graph, NodeProcess
 
 # Before any rclpy import: the graph of this session stays on loopback in its own domain.
 DOMAIN_ID = isolate_ros_graph()
+
+from remem_vla_ros.ros.graph import spin_until  # noqa: E402  (imports rclpy)
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='remem_vla_ros_roslog_'))
 
 
@@ -38,37 +41,25 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
 class RosProbe:
     """A test node with its executor on a private Context; spins only when asked."""
 
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('test_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+    def __init__(self, node, executor) -> None:
+        self.node = node
+        self.executor = executor
 
     def spin_until(self, condition, timeout_s: float = 15.0, what: str = 'a condition') -> None:
-        from remem_vla_ros.ros.graph import spin_until
         spin_until(self.executor, condition, timeout_s, what)
 
     def spin_for(self, seconds: float) -> None:
         """Process callbacks for a fixed time (to observe, never to synchronise)."""
-        import time
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)
 
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
-
 
 @pytest.fixture
 def ros():
-    probe = RosProbe()
-    yield probe
-    probe.close()
+    from remem_vla_ros.ros.graph import private_node
+    with private_node('test_probe') as (node, executor):
+        yield RosProbe(node, executor)
 
 
 @pytest.fixture

@@ -7,16 +7,38 @@ passes, so no caller ever sleeps and hopes.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
+import rclpy
 from rclpy.client import Client
-from rclpy.executors import Executor
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.publisher import Publisher
 
 
 class GraphTimeout(TimeoutError):
     """A condition on the ROS graph did not hold before its deadline."""
+
+
+@contextmanager
+def private_node(name: str) -> Iterator[tuple[Node, SingleThreadedExecutor]]:
+    """A node on a Context of its own, with its own executor, torn down on exit.
+
+    A private Context keeps clients, tests and benchmarks from sharing rclpy's global one.
+    """
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
 
 
 def spin_until(executor: Executor, condition: Callable[[], bool], timeout_s: float,

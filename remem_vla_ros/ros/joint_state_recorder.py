@@ -9,12 +9,10 @@ import time
 
 import numpy as np
 import psutil
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
 from remem_vla_ros.ros.conversions import time_to_seconds
-from remem_vla_ros.ros.graph import spin_until
+from remem_vla_ros.ros.graph import private_node, spin_until
 
 
 @dataclass(frozen=True)
@@ -31,19 +29,14 @@ def record_joint_states(publisher_pid: int, duration_s: float, warmup_messages: 
 
     :param publisher_pid: the publishing process, for its CPU use.
     """
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('joint_state_recorder', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     stamps, arrivals = [], []
 
     def on_state(msg: JointState) -> None:
         arrivals.append(time.monotonic())
         stamps.append(time_to_seconds(msg.header.stamp))
 
-    node.create_subscription(JointState, topic, on_state, 1000)
-    try:
+    with private_node('joint_state_recorder') as (node, executor):
+        node.create_subscription(JointState, topic, on_state, 1000)
         spin_until(executor, lambda: len(stamps) > warmup_messages, 30.0, f'{topic} messages')
         publisher, me = psutil.Process(publisher_pid), psutil.Process(os.getpid())
         cpu0 = sum(publisher.cpu_times()[:2]), sum(me.cpu_times()[:2])
@@ -52,9 +45,6 @@ def record_joint_states(publisher_pid: int, duration_s: float, warmup_messages: 
             executor.spin_once(timeout_sec=0.01)
         wall = time.monotonic() - t0
         cpu1 = sum(publisher.cpu_times()[:2]), sum(me.cpu_times()[:2])
-    finally:
-        node.destroy_node()
-        context.try_shutdown()
     return JointStateRecording(
         stamps=np.array(stamps[first:]), arrivals=np.array(arrivals[first:]),
         publisher_cpu_percent=(cpu1[0] - cpu0[0]) / wall * 100,

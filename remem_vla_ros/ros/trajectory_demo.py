@@ -14,14 +14,12 @@ import tempfile
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from remem_vla_ros.ros.conversions import time_to_seconds, trajectory_msg_from_command
-from remem_vla_ros.ros.graph import spin_until, wait_for_subscribers
+from remem_vla_ros.ros.graph import private_node, spin_until, wait_for_subscribers
 from remem_vla_ros.ros.processes import isolate_ros_graph, NodeProcess
 from remem_vla_ros.sim.mock_arm import DEFAULT_HOME_RAD
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
@@ -55,38 +53,33 @@ def run_demo(duration_s: float = 8.0, rate_hz: float = 125.0) -> int:
     print(f'ROS graph: domain {domain}, discovery on localhost only')
     arm = NodeProcess('mock_arm_node', ['--ros-args', '-p', f'control.rate_hz:={rate_hz}'],
                       log_dir=tempfile.mkdtemp(prefix='remem_vla_demo_'))
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('trajectory_demo_client', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     states: list[tuple[float, np.ndarray]] = []
-    node.create_subscription(JointState, '/joint_states', lambda m: states.append(
-        (time_to_seconds(m.header.stamp), np.array(m.position[:6]))), 100)
-    publisher = node.create_publisher(
-        JointTrajectory, '/scaled_joint_trajectory_controller/joint_trajectory',
-        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    send_times: list[float] = []
     try:
-        print('starting mock_arm_node and waiting for discovery ...')
-        spin_until(executor, lambda: bool(states), 30.0, '/joint_states from mock_arm_node')
-        wait_for_subscribers(executor, publisher, 30.0)
-        start = node.get_clock().now().nanoseconds * 1e-9
-        sent, send_times = 0, []
-        print(f'streaming 1 s trajectories at {STREAM_HZ:g} Hz for {duration_s:g} s ...')
-        wall_start = time.monotonic()
-        while time.monotonic() - wall_start < duration_s:
-            next_send = wall_start + sent / STREAM_HZ
-            executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
-            if time.monotonic() >= next_send:
-                now = node.get_clock().now().nanoseconds * 1e-9
-                publisher.publish(trajectory_msg_from_command(chunk(now - start)))
-                send_times.append(now)
-                sent += 1
-        spin_until(executor, lambda: states[-1][0] > send_times[-1] + 0.05, 5.0, 'last states')
+        with private_node('trajectory_demo_client') as (node, executor):
+            node.create_subscription(JointState, '/joint_states', lambda m: states.append(
+                (time_to_seconds(m.header.stamp), np.array(m.position[:6]))), 100)
+            publisher = node.create_publisher(
+                JointTrajectory, '/scaled_joint_trajectory_controller/joint_trajectory',
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            print('starting mock_arm_node and waiting for discovery ...')
+            spin_until(executor, lambda: bool(states), 30.0, '/joint_states from mock_arm_node')
+            wait_for_subscribers(executor, publisher, 30.0)
+            start = node.get_clock().now().nanoseconds * 1e-9
+            print(f'streaming 1 s trajectories at {STREAM_HZ:g} Hz for {duration_s:g} s ...')
+            wall_start = time.monotonic()
+            while time.monotonic() - wall_start < duration_s:
+                next_send = wall_start + len(send_times) / STREAM_HZ
+                executor.spin_once(timeout_sec=max(0.0, next_send - time.monotonic()))
+                if time.monotonic() >= next_send:
+                    now = node.get_clock().now().nanoseconds * 1e-9
+                    publisher.publish(trajectory_msg_from_command(chunk(now - start)))
+                    send_times.append(now)
+            spin_until(executor, lambda: states[-1][0] > send_times[-1] + 0.05, 5.0,
+                       'the states after the last trajectory')
     finally:
-        node.destroy_node()
-        context.try_shutdown()
         code = arm.stop()
+    sent = len(send_times)
     log = arm.log()
     rejected = log.count('trajectory rejected')
     # Compare after the first second, once the stream has settled; the measured state lags
@@ -100,8 +93,8 @@ def run_demo(duration_s: float = 8.0, rate_hz: float = 125.0) -> int:
     print()
     print(f'joint_states: {1 / periods.mean():.1f} Hz (target {rate_hz:g}), period p99 '
           f'{np.percentile(periods, 99) * 1e3:.2f} ms')
-    print(f'trajectories: {sent} sent at {(len(send_times) - 1) / (send_times[-1] - send_times[0]):.1f} Hz, '
-          f'{rejected} rejected')
+    send_rate = (sent - 1) / (send_times[-1] - send_times[0])
+    print(f'trajectories: {sent} sent at {send_rate:.1f} Hz, {rejected} rejected')
     print('tracking error vs reference (rad), per joint:')
     for name, rms, peak in zip(UR_JOINT_NAMES, np.sqrt((error ** 2).mean(0)), error.max(0)):
         print(f'  {name:<20} rms {rms:.4f}  max {peak:.4f}')

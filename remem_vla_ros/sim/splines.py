@@ -78,6 +78,7 @@ class PiecewiseTrajectory:
         self.waypoints = waypoints
         self._times = times
         self._coeffs = [_coefficients(a, b) for a, b in zip(waypoints, waypoints[1:])]
+        self._coeff_stack = np.stack(self._coeffs) if self._coeffs else None  # (S, 6, J)
 
     @property
     def start_time(self) -> float:
@@ -108,3 +109,24 @@ class PiecewiseTrajectory:
         v = (_POWERS[1:] * sp[:-1]) @ c[1:]
         a = (_POWERS[2:] * (_POWERS[2:] - 1) * sp[:-2]) @ c[2:]
         return p, v, a
+
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities at many times at once, each (T, J); vectorised ``sample``.
+
+        Used to check a whole plan against the limits without a Python loop per sample.
+        """
+        times = np.asarray(times, dtype=float)
+        first, last = self.waypoints[0].positions, self.waypoints[-1].positions
+        positions = np.where((times <= self._times[0])[:, None], first, last)
+        velocities = np.zeros_like(positions)
+        if self._coeff_stack is None:
+            return positions, velocities
+        inside = (times > self._times[0]) & (times < self._times[-1])
+        t = times[inside]
+        index = np.searchsorted(self._times, t, side='right') - 1
+        s = t - np.asarray(self._times)[index]
+        powers = s[:, None] ** _POWERS                                      # (T, 6)
+        c = self._coeff_stack[index]                                        # (T, 6, J)
+        positions[inside] = np.einsum('tk,tkj->tj', powers, c)
+        velocities[inside] = np.einsum('tk,tkj->tj', _POWERS[1:] * powers[:, :-1], c[:, 1:])
+        return positions, velocities

@@ -318,9 +318,7 @@ class TrajectoryController:
         period = self.config.control_period_s
         grid = np.arange(now, trajectory.end_time, period)
         times = np.union1d(grid, [w.time for w in trajectory.waypoints])
-        samples = [trajectory.sample(t) for t in times]
-        positions = np.stack([s[0] for s in samples])
-        velocities = np.stack([s[1] for s in samples])
+        positions, velocities = trajectory.sample_many(times)
         self._check_position_limits(positions, 'sample')
         # The first cycle must also be reachable from where the arm is now (no jumps).
         first_step = np.abs(trajectory.sample(now + period)[0] - current) / period

@@ -237,3 +237,18 @@ def test_reset_stops_and_returns_home(limits):
 def test_invalid_config_is_refused():
     with pytest.raises(ValueError, match='velocity_scale'):
         TrajectoryControllerConfig(velocity_scale=0.0)
+
+
+def test_vectorised_sampling_equals_pointwise_sampling(limits):
+    controller = make_controller(limits)
+    controller.set_trajectory(command(
+        point(0.3, 0.1, velocities=[0.2] * 6, accelerations=[0.1] * 6),
+        point(0.7, 0.2, velocities=[0.1] * 6, accelerations=[0.0] * 6),
+        point(1.0, 0.25, velocities=[0.0] * 6, accelerations=[0.0] * 6)), 0.0)
+    trajectory = controller.active_trajectory
+    times = np.linspace(-0.5, 1.5, 401)
+    positions, velocities = trajectory.sample_many(times)
+    for t, p, v in zip(times, positions, velocities):
+        expected_p, expected_v, _ = trajectory.sample(t)
+        np.testing.assert_allclose(p, expected_p, atol=1e-12)
+        np.testing.assert_allclose(v, expected_v, atol=1e-12)
