@@ -16,14 +16,16 @@ def time_to_seconds(stamp: Time | Duration) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def _sec_nanosec(seconds: float) -> dict:
+    return dict(zip(('sec', 'nanosec'), divmod(int(round(seconds * 1e9)), 1_000_000_000)))
+
+
 def seconds_to_time(seconds: float) -> Time:
-    nanoseconds = int(round(seconds * 1e9))
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+    return Time(**_sec_nanosec(seconds))
 
 
 def seconds_to_duration(seconds: float) -> Duration:
-    nanoseconds = int(round(seconds * 1e9))
-    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+    return Duration(**_sec_nanosec(seconds))
 
 
 def trajectory_command_from_msg(msg: JointTrajectory) -> TrajectoryCommand:

@@ -93,12 +93,8 @@ class PiecewiseTrajectory:
 
         Before the first waypoint the first one is held, after the last the last one, at rest.
         """
-        if t <= self._times[0] or not self._coeffs:
+        if t <= self._times[0] or t >= self._times[-1]:
             w = self.waypoints[0] if t <= self._times[0] else self.waypoints[-1]
-            zero = np.zeros_like(w.positions)
-            return w.positions.copy(), zero, zero.copy()
-        if t >= self._times[-1]:
-            w = self.waypoints[-1]
             zero = np.zeros_like(w.positions)
             return w.positions.copy(), zero, zero.copy()
         i = bisect_right(self._times, t) - 1
