@@ -20,8 +20,9 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
 
-  <!-- Python dependencies with rosdep keys. torch, ruckig, rosbags, mcap and safetensors have
-       no rosdep key on Ubuntu 24.04: README.md installs them with pip (setup.py lists them). -->
+  <!-- Python dependencies with rosdep keys. torch, transformers, tokenizers, ruckig, rosbags,
+       mcap, safetensors and pyarrow have no rosdep key on Ubuntu 24.04: README.md installs them
+       with pip (setup.py lists them). -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

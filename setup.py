@@ -31,6 +31,9 @@ INSTALL_REQUIRES = [
     'pyarrow==26.0.1',
     'tqdm==4.70.1',
     'matplotlib==3.11.2',
+    # Exact: Qwen3-VL's API moved between 5.x minors (get_rope_index, cache kwargs).
+    'transformers==5.27.1',
+    'tokenizers==0.23.3',
 ]
 
 ROS_FROM_PYPI = [

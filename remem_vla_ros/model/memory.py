@@ -30,46 +30,9 @@ from dataclasses import dataclass, replace
 import torch
 from torch import nn
 
-LEVELS = ('none', 'frame', 'chunk', 'dual')
-PROPAGATIONS = ('ema_state', 'ema_anchor')
+from remem_vla_ros.model.config import MemoryConfig
 
-
-@dataclass(frozen=True)
-class MemoryConfig:
-    """Memory queries: how many, at which levels, and how they propagate."""
-
-    width: int                      # D, the backbone's hidden size
-    num_queries: int = 128          # total memory queries, constant across levels
-    levels: str = 'dual'
-    propagation: str = 'ema_state'
-    frame_beta: float = 0.5         # b_f
-    chunk_beta: float = 0.5         # b_c
-    chunk_interval: int = 30        # k, frames between chunk-level updates
-
-    def __post_init__(self) -> None:
-        if self.levels not in LEVELS:
-            raise ValueError(f'levels must be one of {LEVELS}, got {self.levels!r}')
-        if self.propagation not in PROPAGATIONS:
-            raise ValueError(f'propagation must be one of {PROPAGATIONS}, got '
-                             f'{self.propagation!r}')
-        for name in ('frame_beta', 'chunk_beta'):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f'{name} must be in [0, 1], got {getattr(self, name)}')
-        if self.chunk_interval < 1:
-            raise ValueError(f'chunk_interval must be >= 1, got {self.chunk_interval}')
-        if self.num_queries < (2 if self.levels == 'dual' else 1) or self.width < 1:
-            raise ValueError(f'need num_queries >= 2 for dual (>= 1 otherwise) and width >= 1, '
-                             f'got {self.num_queries}, {self.width}')
-
-    @property
-    def num_frame(self) -> int:
-        """N_f; for ``none`` the plain queries are counted here."""
-        return {'none': self.num_queries, 'frame': self.num_queries, 'chunk': 0,
-                'dual': self.num_queries // 2}[self.levels]
-
-    @property
-    def num_chunk(self) -> int:
-        return self.num_queries - self.num_frame
+__all__ = ['MemoryConfig', 'MemoryState', 'RecurrentMemory']
 
 
 @dataclass(frozen=True)
@@ -157,7 +120,8 @@ class RecurrentMemory(nn.Module):
         if c.levels == 'none':
             return replace(state, step=state.step + 1)
         fed_frame, fed_chunk = (q.detach() for q in fed)
-        out_frame, out_chunk = (o.detach() for o in outputs)
+        # feedback_scale is a fixed constant, not learned: it keeps the recurrence gradient-free.
+        out_frame, out_chunk = (o.detach() * c.feedback_scale for o in outputs)
         t = state.step
         if c.propagation == 'ema_state':
             frame = c.frame_beta * out_frame + (1 - c.frame_beta) * fed_frame
