@@ -1,0 +1,100 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Both frozen backbones: shapes, frozenness, the exact KV-cache shortcut, Qwen's preprocessing."""
+import numpy as np
+import pytest
+import torch
+
+from remem_vla_ros.model.backbones import build_backbone
+from remem_vla_ros.model.backbones.qwen3vl import patchify
+from model_fakes import fake_batch, small_config
+
+
+def make(name):
+    c = small_config(name, image_size=64)
+    return build_backbone(c.backbone, len(c.camera_names), c.image_size), c
+
+
+def test_shapes_and_frozen(backbone_preset):
+    backbone, c = make(backbone_preset)
+    batch = fake_batch(c)
+    queries = torch.randn(3, 5, backbone.width, requires_grad=True)
+    out = backbone(batch['images'], batch['instructions'], queries)
+    assert out.shape == (3, 5, backbone.width) and out.dtype == torch.float32
+    assert not any(p.requires_grad for p in backbone.parameters())
+    backbone.train()
+    assert not backbone.training and not any(m.training for m in backbone.modules())
+
+
+def test_prompt_cache_equals_the_full_pass(backbone_preset):
+    backbone, c = make(backbone_preset)
+    batch = fake_batch(c)
+    queries = torch.randn(3, 6, backbone.width, requires_grad=True)
+    full = backbone.full_pass(batch['images'], batch['instructions'], queries)
+    cached = backbone.attend(backbone.encode_prompt(batch['images'], batch['instructions'], 6),
+                             queries)
+    weights = torch.randn_like(full)
+    grad_full, = torch.autograd.grad((full * weights).sum(), queries)
+    grad_cached, = torch.autograd.grad((cached * weights).sum(), queries)
+    torch.testing.assert_close(cached, full, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(grad_cached, grad_full, rtol=1e-4, atol=1e-9)
+    assert grad_full.abs().max() > 0
+
+
+def test_instructions_of_different_lengths_do_not_change_each_other(backbone_preset):
+    """Left padding: a sample's output does not depend on what else is in the batch."""
+    backbone, c = make(backbone_preset)
+    batch = fake_batch(c)
+    queries = torch.randn(3, 4, backbone.width)
+    together = backbone(batch['images'], batch['instructions'], queries)
+    alone = backbone(batch['images'][1:2], batch['instructions'][1:2], queries[1:2])
+    torch.testing.assert_close(together[1:2], alone, rtol=1e-4, atol=1e-5)
+
+
+def test_too_long_instruction_is_a_clear_error():
+    backbone, c = make('tiny')
+    batch = fake_batch(c, B=1)
+    with pytest.raises(ValueError, match='max_instruction_bytes'):
+        backbone(batch['images'], ['x' * 500], torch.zeros(1, 2, backbone.width))
+
+
+def qwen_image_processor():
+    from transformers.models.qwen2_vl.image_processing_pil_qwen2_vl import (
+        Qwen2VLImageProcessorPil)
+    # Qwen3-VL-2B-Instruct's preprocessor_config.json values.
+    return Qwen2VLImageProcessorPil(patch_size=16, merge_size=2, temporal_patch_size=2,
+                                    image_mean=[0.5] * 3, image_std=[0.5] * 3,
+                                    size={'longest_edge': 16777216, 'shortest_edge': 65536})
+
+
+@pytest.mark.parametrize('size', [(256, 256), (256, 320)])
+def test_patchify_equals_the_qwen_image_processor(size):
+    rng = np.random.default_rng(0)
+    images = [rng.integers(0, 256, (*size, 3), dtype=np.uint8) for _ in range(2)]
+    reference = qwen_image_processor()(images=images, return_tensors='pt')
+    pixels, grid = patchify(torch.from_numpy(np.stack(images)))
+    assert torch.equal(grid, reference['image_grid_thw'])
+    assert torch.equal(pixels, reference['pixel_values'])
+
+
+def test_qwen_token_ids_equal_the_tokenizer_on_the_processors_expansion():
+    """What Qwen3VLProcessor does (expand each image pad to grid.prod() // 4), then tokenise."""
+    c = small_config('tiny-qwen3vl', image_size=256)
+    backbone = build_backbone(c.backbone, 2, 256)
+    # 256x256: Qwen3-VL's processor does not resize it (its minimum area), as in deployment.
+    images = torch.zeros(2, 2, 256, 256, 3, dtype=torch.uint8)
+    instructions = ['pick up the red block', 'drücke den Knopf 3×']
+    ids, mask = backbone.token_ids(images, instructions, num_queries=3)
+    grid = qwen_image_processor()(images=[np.zeros((256, 256, 3), np.uint8)],
+                                  return_tensors='pt')['image_grid_thw'][0]
+    tokenizer = backbone.tokenizer
+    pads = '<|image_pad|>' * int(grid.prod() // 4)
+    for row, text in enumerate(instructions):
+        prompt = ('<|im_start|>user\n' + f'<|vision_start|>{pads}<|vision_end|>' * 2 + text
+                  + '<|im_end|>\n<|im_start|>assistant\n')
+        expected = tokenizer(prompt, add_special_tokens=False)['input_ids']
+        expected += [tokenizer.pad_token_id] * 3
+        real = ids[row][mask[row].bool()].tolist()
+        assert real == expected
+        assert (ids[row] == backbone.image_token_id).sum() == 2 * grid.prod() // 4
+    assert tokenizer.decode(ids[0][mask[0].bool()]).count('pick up the red block') == 1
