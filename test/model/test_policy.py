@@ -1,0 +1,161 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The policy API's invariants: gradients, ticks, memory identical in training and inference."""
+import pytest
+import torch
+
+from remem_vla_ros.model.policy import ReMemVLA
+from model_fakes import fake_batch, small_config
+
+
+def build(name='tiny', seed=0, **overrides):
+    torch.manual_seed(seed)
+    return ReMemVLA(small_config(name, **overrides))
+
+
+def test_shapes_of_both_apis(backbone_preset):
+    policy = build(backbone_preset)
+    c = policy.config
+    batch = fake_batch(c, size=96)   # views are resized to image_size inside
+    losses, memory = policy.compute_loss(batch, policy.initial_memory(3))
+    assert set(losses) == {'loss', 'action', 'image'} and losses['loss'].ndim == 0
+    assert memory.step.tolist() == [1, 1, 1]
+    chunk, memory, extras = policy.sample_actions(batch, memory, return_pop=True)
+    assert chunk.shape == (3, c.action_head.chunk_size, c.action_dim)
+    assert extras['pop'].shape == (3, 16, 16, 3) and extras['pop'].dtype == torch.uint8
+    assert memory.step.tolist() == [2, 2, 2]
+
+
+def test_gradients_reach_every_learnable_part_and_never_the_backbone(backbone_preset):
+    policy = build(backbone_preset, **{'use_state': True})
+    policy.set_normalization({'min': [-1.0] * 7, 'max': [1.0] * 7})
+    # ema_anchor gives the memory base queries a gradient at every tick (t = 0 here anyway).
+    losses, _ = policy.compute_loss(fake_batch(policy.config), policy.initial_memory(3))
+    losses['loss'].backward()
+    for name, p in policy.named_parameters():
+        if name.startswith('backbone.'):
+            assert not p.requires_grad and p.grad is None, name
+        else:
+            assert p.grad is not None and p.grad.abs().sum() > 0, f'no gradient reaches {name}'
+    names = {id(p): n for n, p in policy.named_parameters()}
+    assert not any(names[id(p)].startswith('backbone.') for p in policy.trainable_parameters())
+    assert len(policy.trainable_parameters()) == sum(
+        1 for n, p in policy.named_parameters() if not n.startswith('backbone.'))
+
+
+def test_no_gradient_crosses_a_tick():
+    """At t = 1 with ema_state the frame queries are the detached state: tick 0 gets nothing."""
+    policy = build(**{'memory.propagation': 'ema_state'})
+    batch = fake_batch(policy.config)
+    _, memory = policy.compute_loss(batch, policy.initial_memory(3))
+    for tensor in (memory.frame, memory.chunk, memory.chunk_capture):
+        assert not tensor.requires_grad and tensor.grad_fn is None
+    losses, _ = policy.compute_loss(batch, memory)
+    losses['loss'].backward()
+    assert policy.memory.frame_base.grad is None or policy.memory.frame_base.grad.abs().sum() == 0
+    # The chunk level is still at its base queries before the first boundary, so it learns.
+    assert policy.memory.chunk_base.grad.abs().sum() > 0
+
+
+def stream_memory(policy, episode, train: bool):
+    """Feed an episode tick by tick; return the queries fed at every tick."""
+    memory = policy.initial_memory(1)
+    fed = []
+    optimizer = torch.optim.SGD(policy.trainable_parameters(), lr=0.0)
+    for batch in episode:
+        fed.append(tuple(q.detach().clone() for q in policy.memory.queries(memory)))
+        if train:
+            losses, memory = policy.compute_loss(batch, memory)
+            optimizer.zero_grad()
+            losses['loss'].backward()
+            optimizer.step()
+        else:
+            _, memory, _ = policy.sample_actions(batch, memory,
+                                                 torch.Generator().manual_seed(0))
+    return fed, memory
+
+
+@pytest.mark.parametrize('propagation', ['ema_state', 'ema_anchor'])
+def test_training_and_inference_memory_are_identical(backbone_preset, propagation):
+    policy = build(backbone_preset, **{'memory.propagation': propagation})
+    episode = [fake_batch(policy.config, B=1, seed=t) for t in range(7)]
+    fed_train, end_train = stream_memory(policy, episode, train=True)
+    fed_infer, end_infer = stream_memory(policy, episode, train=False)
+    for t, (a, b) in enumerate(zip(fed_train, fed_infer)):
+        assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1]), f'tick {t}'
+    for name in ('step', 'frame', 'chunk', 'chunk_capture'):
+        assert torch.equal(getattr(end_train, name), getattr(end_infer, name)), name
+
+
+def test_chunk_memory_of_the_policy_changes_only_at_boundaries():
+    policy = build()   # chunk_interval 3
+    episode = [fake_batch(policy.config, B=1, seed=t) for t in range(8)]
+    fed, _ = stream_memory(policy, episode, train=False)
+    for t in range(1, 8):
+        assert (not torch.equal(fed[t][1], fed[t - 1][1])) == (t % 3 == 0), t
+        assert not torch.equal(fed[t][0], fed[t - 1][0]), t
+
+
+def test_a_reset_touches_exactly_the_reset_samples():
+    policy = build()
+    batch = fake_batch(policy.config)
+    memory = policy.initial_memory(3)
+    for _ in range(4):
+        _, memory, _ = policy.sample_actions(batch, memory)
+    reset = policy.reset_memory(memory, torch.tensor([False, True, False]))
+    fresh = policy.initial_memory(1)
+    assert torch.equal(reset.frame[1], fresh.frame[0]) and reset.step[1] == 0
+    for i in (0, 2):
+        assert torch.equal(reset.frame[i], memory.frame[i])
+        assert torch.equal(reset.chunk_capture[i], memory.chunk_capture[i])
+        assert reset.step[i] == 4
+
+
+def test_ddim_is_deterministic_with_a_seeded_generator():
+    policy = build()
+    batch = fake_batch(policy.config)
+    memory = policy.initial_memory(3)
+    a, _, _ = policy.sample_actions(batch, memory, torch.Generator().manual_seed(7))
+    b, _, _ = policy.sample_actions(batch, memory, torch.Generator().manual_seed(7))
+    c, _, _ = policy.sample_actions(batch, memory, torch.Generator().manual_seed(8))
+    assert torch.equal(a, b) and not torch.equal(a, c)
+
+
+def test_padded_action_steps_do_not_change_the_loss():
+    policy = build()
+    batch = fake_batch(policy.config)
+    mask = torch.ones(3, 4, dtype=torch.bool)
+    mask[:, 2:] = False
+    other = dict(batch, actions=batch['actions'].clone(), action_mask=mask)
+    other['actions'][:, 2:] = 123.0
+    torch.manual_seed(0)
+    a, _ = policy.compute_loss(dict(batch, action_mask=mask), policy.initial_memory(3))
+    torch.manual_seed(0)
+    b, _ = policy.compute_loss(other, policy.initial_memory(3))
+    assert torch.equal(a['action'], b['action'])
+
+
+def test_actions_come_back_in_robot_units():
+    policy = build()
+    low, high = [-3.0, -2, -1, 0, 1, 2, 0], [3.0, 2, 1, 0, 2, 4, 1]
+    policy.set_normalization({'min': low, 'max': high})
+    chunk, _, _ = policy.sample_actions(fake_batch(policy.config), policy.initial_memory(3))
+    # DDIM clips x0 to [-1, 1], so samples stay inside the dataset's range; the constant
+    # dimension (min == max == 0) stays exactly at its constant.
+    assert (chunk >= torch.tensor(low) - 1e-5).all() and (chunk <= torch.tensor(high) + 1e-5).all()
+    assert torch.all(chunk[..., 3] == 0.0)
+
+
+def test_bad_inputs_are_clear_errors():
+    policy = build()
+    batch = fake_batch(policy.config)
+    memory = policy.initial_memory(3)
+    with pytest.raises(ValueError, match='V=2'):
+        policy.sample_actions(dict(batch, images=batch['images'][:, :1]), memory)
+    with pytest.raises(ValueError, match='memory holds 3 samples'):
+        policy.sample_actions(dict(batch, images=batch['images'][:2],
+                                   instructions=batch['instructions'][:2]), memory)
+    with pytest.raises(ValueError, match='actions must be'):
+        policy.compute_loss(dict(batch, actions=batch['actions'][:, :2]), memory)
+    with pytest.raises(ValueError, match='uint8'):
+        policy.sample_actions(dict(batch, images=batch['images'].float()), memory)
