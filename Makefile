@@ -12,7 +12,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Random(os.getpid()).randint(1, 100))')
 export PYTHONUNBUFFERED := 1
 
-.PHONY: venv demo test bench docs clean
+.PHONY: venv demo test bench bench-model bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -31,6 +31,15 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/remem-vla bench mock-arm
+
+# Per-tick latency and training-step time of the tiny model on this CPU.
+bench-model: $(STAMP)
+	$(VENV)/bin/remem-vla bench model --preset tiny
+
+# The paper-sized model (Qwen3-VL-2B shapes, random bf16 weights, no download) on a CUDA GPU.
+bench-gpu: $(STAMP)
+	$(VENV)/bin/remem-vla bench model --preset qwen3vl-2b --random-weights --device cuda \
+	  --ticks 50 --train-batch 8 --train-steps 5
 
 # Regenerate the parameter tables in README.md from the node schemas.
 docs: $(STAMP)

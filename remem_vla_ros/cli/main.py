@@ -17,6 +17,13 @@ def _bench(args: argparse.Namespace) -> int:
     return run(rates_hz=args.rate, duration_s=args.duration)
 
 
+def _bench_model(args: argparse.Namespace) -> int:
+    from remem_vla_ros.bench.model_latency import run
+    return run(preset_name=args.preset, ticks=args.ticks, warmup=args.warmup, device=args.device,
+               random_weights=args.random_weights, train_batch=args.train_batch,
+               train_steps=args.train_steps, camera_size=args.camera_size, pop=not args.no_pop)
+
+
 def _docs(args: argparse.Namespace) -> int:
     from remem_vla_ros.cli.docs import update_readme
     return update_readme(args.write, check=args.check)
@@ -48,6 +55,26 @@ def build_parser() -> argparse.ArgumentParser:
     mock_arm.add_argument('--duration', type=float, default=20.0,
                           help='seconds per rate (default 20)')
     mock_arm.set_defaults(func=_bench)
+    model = bench_sub.add_parser(
+        'model', help='per-tick latency and training-step time of a model preset',
+        description='Build the preset, run TICKS inference ticks (two camera views, backbone, '
+                    'memory, connector, DDIM, POP image) and time the parts, then time training '
+                    'steps with and without the prompt KV cache. Prints one JSON object.')
+    model.add_argument('--preset', default='tiny', help='model preset (default tiny)')
+    model.add_argument('--device', default='cpu', help='torch device (default cpu)')
+    model.add_argument('--random-weights', action='store_true',
+                       help='qwen3vl presets: random weights of the real shape, no download')
+    model.add_argument('--ticks', type=int, default=100, help='timed ticks (default 100)')
+    model.add_argument('--warmup', type=int, default=10, help='untimed ticks first (default 10)')
+    model.add_argument('--train-batch', type=int, default=8,
+                       help='batch of the timed training steps (default 8)')
+    model.add_argument('--train-steps', type=int, default=30,
+                       help='timed training steps per variant, 0 to skip (default 30)')
+    model.add_argument('--camera-size', type=int, default=256,
+                       help='side of the square camera images fed in (default 256)')
+    model.add_argument('--no-pop', action='store_true',
+                       help='do not decode the POP image each tick (policy_node does not)')
+    model.set_defaults(func=_bench_model)
 
     docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
     docs.add_argument('--write', default='README.md', help='file to update (default README.md)')
