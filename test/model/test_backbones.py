@@ -98,3 +98,28 @@ def test_qwen_token_ids_equal_the_tokenizer_on_the_processors_expansion():
         assert real == expected
         assert (ids[row] == backbone.image_token_id).sum() == 2 * grid.prod() // 4
     assert tokenizer.decode(ids[0][mask[0].bool()]).count('pick up the red block') == 1
+
+
+def test_qwen_loads_a_local_pretrained_directory(tmp_path):
+    """The from_pretrained path: a Qwen3VLForConditionalGeneration directory (as on the hub),
+    loaded into Qwen3VLModel without its LM head, gives the same outputs as the source model."""
+    from transformers import Qwen3VLForConditionalGeneration
+
+    from remem_vla_ros.model.backbones.qwen3vl import Qwen3VLBackbone, random_config
+    from remem_vla_ros.model.config import BackboneConfig
+
+    source = Qwen3VLBackbone(BackboneConfig(kind='qwen3vl', width=64, random_shape='tiny'))
+    full = Qwen3VLForConditionalGeneration(random_config('tiny', source.tokenizer))
+    full.model.load_state_dict(source.model.state_dict())
+    full.save_pretrained(tmp_path / 'qwen')
+    source.tokenizer.save_pretrained(tmp_path / 'qwen')
+
+    loaded = Qwen3VLBackbone(BackboneConfig(kind='qwen3vl', width=64,
+                                            pretrained=str(tmp_path / 'qwen'), dtype='float32'))
+    assert loaded.config.identity == f'qwen3vl:{tmp_path / "qwen"}'
+    images = torch.randint(0, 256, (1, 2, 256, 256, 3), dtype=torch.uint8)
+    queries = torch.randn(1, 4, 64)
+    torch.testing.assert_close(loaded(images, ['pick'], queries),
+                               source(images, ['pick'], queries), rtol=0, atol=0)
+    with pytest.raises(ValueError, match='at least 65536 pixels'):
+        loaded(images[:, :, :64, :64], ['pick'], queries)
