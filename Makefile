@@ -12,7 +12,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Random(os.getpid()).randint(1, 100))')
 export PYTHONUNBUFFERED := 1
 
-.PHONY: venv demo test bench bench-model bench-gpu docs clean
+.PHONY: venv demo test bench bench-model bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -35,6 +35,10 @@ bench: $(STAMP)
 # Per-tick latency and training-step time of the tiny model on this CPU.
 bench-model: $(STAMP)
 	$(VENV)/bin/remem-vla bench model --preset tiny
+
+# bag2dataset frames/s against the raw read+decode bound on the same synthetic bags, and RSS.
+bench-bag2dataset: $(STAMP)
+	$(VENV)/bin/remem-vla bench bag2dataset
 
 # The paper-sized model (Qwen3-VL-2B shapes, random bf16 weights, no download) on a CUDA GPU.
 bench-gpu: $(STAMP)

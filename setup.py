@@ -58,6 +58,7 @@ TEST_REQUIRES = [
 # Every executable `ros2 run remem_vla_ros <exe>` finds; also a console script for pip installs.
 ROS_EXECUTABLES = {
     'mock_arm_node': 'remem_vla_ros.cli.executables:mock_arm_node',
+    'bag2dataset': 'remem_vla_ros.cli.bag2dataset:main',
 }
 
 setup(
@@ -68,6 +69,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/config/bag2dataset', glob('config/bag2dataset/*.yaml')),
     ],
     python_requires='>=3.11',
     install_requires=INSTALL_REQUIRES,

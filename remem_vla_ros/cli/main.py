@@ -24,6 +24,17 @@ def _bench_model(args: argparse.Namespace) -> int:
                train_steps=args.train_steps, camera_size=args.camera_size, pop=not args.no_pop)
 
 
+def _bench_bag2dataset(args: argparse.Namespace) -> int:
+    from remem_vla_ros.bench.bag2dataset_throughput import run
+    return run(duration_s=args.duration, width=args.width, height=args.height,
+               compressed=not args.raw, bags=args.bags, workers=args.workers)
+
+
+def _bag2dataset(args: argparse.Namespace) -> int:
+    from remem_vla_ros.cli.bag2dataset import main as bag2dataset
+    return bag2dataset(args.args, prog='remem-vla bag2dataset')
+
+
 def _docs(args: argparse.Namespace) -> int:
     from remem_vla_ros.cli.docs import update_readme
     return update_readme(args.write, check=args.check)
@@ -75,6 +86,25 @@ def build_parser() -> argparse.ArgumentParser:
     model.add_argument('--no-pop', action='store_true',
                        help='do not decode the POP image each tick (policy_node does not)')
     model.set_defaults(func=_bench_model)
+    throughput = bench_sub.add_parser(
+        'bag2dataset', help='conversion speed against the raw read+decode bound, and RSS',
+        description='Write synthetic bags (two 30 Hz cameras, 125 Hz joint states), time the '
+                    'raw read+decode bound and the conversion on the same bag, the speed-up '
+                    'with workers, and peak RSS for a bag and a 4x longer one. Prints JSON.')
+    throughput.add_argument('--duration', type=float, default=10.0,
+                            help='seconds per bag (default 10)')
+    throughput.add_argument('--width', type=int, default=640, help='camera width (640)')
+    throughput.add_argument('--height', type=int, default=480, help='camera height (480)')
+    throughput.add_argument('--raw', action='store_true',
+                            help='raw rgb8 Image instead of JPEG CompressedImage')
+    throughput.add_argument('--bags', type=int, default=4, help='bags for the worker runs (4)')
+    throughput.add_argument('--workers', type=int, default=2, help='parallel workers (2)')
+    throughput.set_defaults(func=_bench_bag2dataset)
+
+    convert = sub.add_parser('bag2dataset', add_help=False,
+                             help='rosbag2 recordings to a LeRobot v3.0 dataset (see --help)')
+    convert.add_argument('args', nargs=argparse.REMAINDER)
+    convert.set_defaults(func=_bag2dataset)
 
     docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
     docs.add_argument('--write', default='README.md', help='file to update (default README.md)')

@@ -1,0 +1,411 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""One bag -> its episodes as part files: the two passes of bag2dataset.
+
+Pass 1 (index) reads every message of the profile's topics once, keeping only small things:
+stamps (read from the CDR header without deserialising images), joint positions, gripper
+values, the instruction, episode markers. The grid, the selection of messages, staleness and
+actions are computed from that alone. Pass 2 (frames) reads the camera topics again, decodes
+only the selected images, and streams rows in frame order into a part parquet file, holding a
+few frames at a time: memory does not grow with the bag's length.
+
+Action at grid point t = the state at t + 1 (six absolute joint positions and the binary
+gripper), so an episode of G grid points has G - 1 frames.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from remem_vla_ros.bag.images import IMAGE_TYPES, ImageError, decode, square_resize
+from remem_vla_ros.bag.profile import BagProfile
+from remem_vla_ros.bag.reading import Bag, BagError, header_stamp_ns
+from remem_vla_ros.bag.sync import (first_decrease, longest_fresh_run, make_grid, select,
+                                    stale_stretches)
+from remem_vla_ros.data.image_codec import encode
+from remem_vla_ros.data.lerobot import (ROW_GROUP_ROWS, EpisodeRecord, IMAGE_STRUCT,
+                                        camera_key, capture_key, data_schema)
+from remem_vla_ros.data.stats import compute_stats, image_stats
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+GRIPPER_TYPES = ('std_msgs/msg/Float64MultiArray', 'std_msgs/msg/Float64')
+STRING = 'std_msgs/msg/String'
+PIXEL_STRIDE = 16    # image stats sample every 16th pixel in each direction
+
+
+@dataclass
+class Stream:
+    """One topic after pass 1."""
+
+    topic: str
+    stamps: list[int] = field(default_factory=list)       # the chosen time source, ns
+    values: list[Any] = field(default_factory=list)       # per message, stream-specific
+
+
+@dataclass
+class EpisodeReport:
+    """What happened to one episode of a bag, for the summary."""
+
+    bag: str
+    episode: int
+    frames: int = 0
+    dropped: str | None = None                # why the episode was dropped, if it was
+    stale: list[tuple[float, float]] = field(default_factory=list)   # (start, end) s
+    cut: tuple[int, int] | None = None        # grid range kept by on_stale=cut
+    rates_hz: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class EpisodePart:
+    path: Path
+    record: EpisodeRecord
+    report: EpisodeReport
+
+
+class _Hysteresis:
+    """Binary closed/open from a continuous value: closes above hi, opens below lo."""
+
+    def __init__(self, threshold: float, hysteresis: float) -> None:
+        self.lo, self.hi = threshold - hysteresis / 2, threshold + hysteresis / 2
+        self.closed = False
+
+    def __call__(self, value: float) -> float:
+        if self.closed and value < self.lo:
+            self.closed = False
+        elif not self.closed and value > self.hi:
+            self.closed = True
+        return 1.0 if self.closed else 0.0
+
+
+def _index_pass(bag: Bag, profile: BagProfile) -> dict[str, Any]:
+    cams = {name: cam.topic for name, cam in profile.cameras.items()}
+    types = {}
+    for name, topic in cams.items():
+        types[topic] = bag.require(topic, f'camera {name}')
+        if types[topic] not in IMAGE_TYPES:
+            raise BagError(f'{bag.path}: topic {topic} (camera {name}) has type '
+                           f'{types[topic]}, expected one of {IMAGE_TYPES}')
+    js = profile.joint_states_topic
+    types[js] = bag.require(js, 'joint states')
+    if types[js] != JOINT_STATE:
+        raise BagError(f'{bag.path}: topic {js} has type {types[js]}, expected {JOINT_STATE}')
+    g = profile.gripper
+    if g.command_topic:
+        types[g.command_topic] = bag.require(g.command_topic, 'gripper command')
+        if types[g.command_topic] not in GRIPPER_TYPES:
+            raise BagError(f'{bag.path}: topic {g.command_topic} has type '
+                           f'{types[g.command_topic]}, expected one of {GRIPPER_TYPES}')
+    optional = [t for t in (profile.instruction_topic, profile.episode_marker_topic)
+                if t and t in bag.topics]
+    if profile.instruction_topic in optional and bag.topics[profile.instruction_topic] != STRING:
+        raise BagError(f'{bag.path}: topic {profile.instruction_topic} has type '
+                       f'{bag.topics[profile.instruction_topic]}, expected {STRING}')
+    if profile.episode_marker_topic and profile.episode_marker_topic not in bag.topics:
+        bag.require(profile.episode_marker_topic, 'episode markers')
+    streams = {t: Stream(t) for t in [*cams.values(), js, *([g.command_topic]
+                                                             if g.command_topic else [])]}
+    header_time = profile.time_source == 'header'
+    instruction = None
+    markers: list[int] = []
+    joint_columns: dict[tuple[str, ...], list[int]] = {}
+    wanted = [*profile.joint_names, *([g.joint] if g.joint else [])]
+    for topic, receive_ns, raw in bag.messages([*streams, *optional]):
+        if topic == profile.episode_marker_topic:
+            markers.append(receive_ns)
+            continue
+        if topic == profile.instruction_topic:
+            if instruction is None:
+                instruction = bag.deserialize(raw, STRING, topic).data
+            continue
+        stream = streams[topic]
+        if topic == js:
+            msg = bag.deserialize(raw, JOINT_STATE, topic)
+            names = tuple(msg.name)
+            if names not in joint_columns:
+                missing = [n for n in wanted if n not in names]
+                if missing:
+                    raise BagError(f'{bag.path}: topic {js}: joints {missing} of the profile '
+                                   f'are not in the message (it has {list(names)}); set '
+                                   f'joint_names / gripper.joint or --gripper-joint')
+                joint_columns[names] = [names.index(n) for n in wanted]
+            positions = np.asarray(msg.position, dtype=np.float64)
+            if positions.shape[0] != len(names):
+                raise BagError(f'{bag.path}: topic {js}: {len(names)} names but '
+                               f'{positions.shape[0]} positions')
+            stream.values.append(positions[joint_columns[names]])
+            stamp = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                     if header_time else receive_ns)
+        elif topic == g.command_topic:
+            msg = bag.deserialize(raw, types[topic], topic)
+            data = np.atleast_1d(np.asarray(msg.data, dtype=np.float64))
+            if data.size == 0:
+                raise BagError(f'{bag.path}: topic {topic}: an empty gripper command')
+            stream.values.append(float(data[0]))
+            stamp = receive_ns   # std_msgs carry no header
+        else:
+            stamp = header_stamp_ns(raw) if header_time else receive_ns
+        stream.stamps.append(stamp)
+    for topic, stream in streams.items():
+        if not stream.stamps and topic != g.command_topic:
+            raise BagError(f'{bag.path}: topic {topic} has no messages')
+        bad = first_decrease(np.asarray(stream.stamps, dtype=np.int64))
+        if bad is not None:
+            raise BagError(f'{bag.path}: topic {topic}: message {bad} is stamped '
+                           f'{(stream.stamps[bad - 1] - stream.stamps[bad]) / 1e6:.1f} ms before '
+                           f'the one before it (non-monotonic {profile.time_source} stamps); '
+                           f'try --time-source receive')
+    return {'cams': cams, 'types': types, 'streams': streams, 'instruction': instruction,
+            'markers': markers}
+
+
+def _gripper_series(index: dict[str, Any], profile: BagProfile) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps, binary) of the gripper state, hysteresis applied in time order at full rate."""
+    g = profile.gripper
+    binarize = _Hysteresis(g.threshold, g.hysteresis)
+    if g.command_topic:
+        stream = index['streams'][g.command_topic]
+        values = stream.values
+    else:
+        stream = index['streams'][profile.joint_states_topic]
+        values = [v[-1] for v in stream.values]
+    return (np.asarray(stream.stamps, dtype=np.int64),
+            np.array([binarize(v) for v in values], dtype=np.float32))
+
+
+def plan_episodes(bag: Bag, profile: BagProfile, index: dict[str, Any]) -> list[dict[str, Any]]:
+    """Grid, selections and state/action arrays per episode; stale handling applied."""
+    cams, streams = index['cams'], index['streams']
+    js = profile.joint_states_topic
+    g_stamps, g_binary = _gripper_series(index, profile)
+    stamps = {t: np.asarray(s.stamps, dtype=np.int64) for t, s in streams.items()}
+    joints = np.asarray(streams[js].values, dtype=np.float64)[:, :len(profile.joint_names)]
+    bounds = sorted(index['markers']) if profile.episode_marker_topic else []
+    if profile.episode_marker_topic and not bounds:
+        raise BagError(f'{bag.path}: topic {profile.episode_marker_topic} (episode markers) '
+                       f'has no messages')
+    segments = ([(b, e) for b, e in zip(bounds, bounds[1:] + [np.iinfo(np.int64).max])]
+                if bounds else [(np.iinfo(np.int64).min, np.iinfo(np.int64).max)])
+    max_age = {cams[name]: cam.max_age_s for name, cam in profile.cameras.items()}
+    max_age[js] = profile.joint_states_max_age_s
+    plans = []
+    for number, (begin, end) in enumerate(segments):
+        report = EpisodeReport(bag=str(bag.path), episode=number)
+        inside = {t: s[(s >= begin) & (s < end)] for t, s in stamps.items() if t in max_age}
+        empty = [t for t, s in inside.items() if s.size == 0]
+        if empty:
+            report.dropped = f'no messages on {empty} in this episode'
+            plans.append({'report': report})
+            continue
+        for t, s in inside.items():
+            span = (s[-1] - s[0]) / 1e9
+            report.rates_hz[t] = round((s.size - 1) / span, 1) if span > 0 else 0.0
+        grid = make_grid([int(s[0]) for s in inside.values()],
+                         [int(s[-1]) for s in inside.values()], profile.fps)
+        selections = {t: select(stamps[t], grid) for t in max_age}
+        stale = np.zeros(grid.shape, dtype=bool)
+        for t, sel in selections.items():
+            stale |= sel.age_s > max_age[t]
+        report.stale = stale_stretches(stale, grid)
+        keep = (0, grid.size)
+        if stale.any():
+            if profile.on_stale == 'fail':
+                raise BagError(f'{bag.path}: stale streams at {report.stale} s (beyond '
+                               f'max_age_s); on_stale=fail')
+            if profile.on_stale == 'drop':
+                report.dropped = f'stale at {report.stale} s (on_stale=drop)'
+                plans.append({'report': report})
+                continue
+            keep = longest_fresh_run(stale)
+            report.cut = keep
+        a, b = keep
+        if b - a < 2:
+            report.dropped = f'{b - a} usable grid points, need at least 2'
+            plans.append({'report': report})
+            continue
+        grid = grid[a:b]
+        sel = {t: s.index[a:b] for t, s in selections.items()}
+        g_index = np.searchsorted(g_stamps, grid, side='right') - 1
+        # No gripper message yet (a command topic before the first command) reads as open.
+        gripper = np.where(g_index >= 0, g_binary[np.maximum(g_index, 0)], 0.0)
+        state = np.concatenate([joints[sel[js]], gripper[:, None]], 1).astype(np.float32)
+        plans.append({
+            'report': report, 'grid': grid, 'selection': sel,
+            'state': state[:-1], 'action': state[1:],
+            'capture': {**{name: stamps[topic][sel[topic]][:-1] / 1e9
+                           for name, topic in cams.items()},
+                        'joint_states': stamps[js][sel[js]][:-1] / 1e9}})
+        report.frames = int(state.shape[0] - 1)
+    return plans
+
+
+class _PartWriter:
+    """Rows of one episode, in order, into a part parquet file, a row group at a time."""
+
+    def __init__(self, path: Path, features: dict, plan: dict[str, Any], fps: float) -> None:
+        self.path = path
+        self.schema = data_schema(features)
+        self.writer = pq.ParquetWriter(path, self.schema)
+        self.plan = plan
+        self.fps = fps
+        self.camera_names: list[str] = []
+        self.pending: dict[int, dict[str, bytes]] = {}
+        self.rows: list[dict[str, bytes]] = []
+        self.next = 0
+
+    def put(self, k: int, camera: str, data: bytes) -> None:
+        self.pending.setdefault(k, {})[camera] = data
+        while self.next in self.pending and len(self.pending[self.next]) == len(
+                self.camera_names):
+            self.rows.append(self.pending.pop(self.next))
+            self.next += 1
+            if len(self.rows) == ROW_GROUP_ROWS:
+                self.flush()
+
+    def flush(self) -> None:
+        if not self.rows:
+            return
+        start = self.next - len(self.rows)
+        ks = np.arange(start, self.next)
+        p = self.plan
+        columns = {}
+        for cam in self.camera_names:
+            columns[camera_key(cam)] = pa.array(
+                [{'bytes': r[cam], 'path': None} for r in self.rows], IMAGE_STRUCT)
+        n = len(ks)
+        columns['observation.state'] = pa.FixedSizeListArray.from_arrays(
+            pa.array(p['state'][ks].reshape(-1)), p['state'].shape[1])
+        columns['action'] = pa.FixedSizeListArray.from_arrays(
+            pa.array(p['action'][ks].reshape(-1)), p['action'].shape[1])
+        for name, values in p['capture'].items():
+            columns[capture_key(name)] = pa.array(values[ks], pa.float64())
+        columns['timestamp'] = pa.array((ks / self.fps).astype(np.float32))
+        columns['frame_index'] = pa.array(ks, pa.int64())
+        for placeholder in ('episode_index', 'index', 'task_index'):
+            columns[placeholder] = pa.array(np.zeros(n, dtype=np.int64))
+        self.writer.write_table(pa.table(columns, schema=self.schema))
+        self.rows = []
+
+    def close(self) -> int:
+        self.flush()
+        self.writer.close()
+        return self.next
+
+
+def write_parts(bag: Bag, profile: BagProfile, index: dict[str, Any], plans: list[dict],
+                features: dict, work_dir: Path, stem: str) -> list[tuple[Path, dict]]:
+    """Pass 2: stream the selected frames of every planned episode into part files.
+
+    :return: per kept episode, its part path and image stats.
+    """
+    cams, types = index['cams'], index['types']
+    topic_camera = {topic: name for name, topic in cams.items()}
+    # (camera, message ordinal) -> [(episode, frame)]: a frame may reuse a message.
+    needed: dict[tuple[str, int], list[tuple[int, int]]] = {}
+    writers: dict[int, _PartWriter] = {}
+    pixels: dict[int, dict[str, list[np.ndarray]]] = {}
+    for e, plan in enumerate(plans):
+        if 'grid' not in plan:
+            continue
+        frames = plan['state'].shape[0]
+        for name, topic in cams.items():
+            for k, ordinal in enumerate(plan['selection'][topic][:frames]):
+                needed.setdefault((name, int(ordinal)), []).append((e, k))
+        writer = _PartWriter(work_dir / f'{stem}-{e:03d}.parquet', features, plan, profile.fps)
+        writer.camera_names = list(cams)
+        writers[e] = writer
+        pixels[e] = {name: [] for name in cams}
+    ordinal = dict.fromkeys(cams, -1)
+    source_size: dict[str, tuple[int, int]] = {}
+    size = profile.image_size
+    for topic, _, raw in bag.messages(list(cams.values())):
+        name = topic_camera[topic]
+        ordinal[name] += 1
+        targets = needed.pop((name, ordinal[name]), None)
+        if targets is None:
+            continue
+        msg = bag.deserialize(raw, types[topic], topic)
+        try:
+            bgr, jpeg = decode(msg, types[topic])
+        except ImageError as error:
+            raise BagError(f'{bag.path}: topic {topic}: message {ordinal[name]}: '
+                           f'{error}') from None
+        shape = bgr.shape[:2]
+        if source_size.setdefault(name, shape) != shape:
+            raise BagError(f'{bag.path}: topic {topic}: image size changed mid-bag from '
+                           f'{source_size[name][1]}x{source_size[name][0]} to {shape[1]}x'
+                           f'{shape[0]} at message {ordinal[name]}')
+        if jpeg is not None and shape == (size, size) and profile.image_format == 'jpeg':
+            frame, data = bgr, jpeg   # stored as received: no second lossy encode
+        else:
+            frame = square_resize(bgr, size)
+            data = encode(frame, profile.image_format, profile.jpeg_quality)
+        sample = frame[::PIXEL_STRIDE, ::PIXEL_STRIDE, ::-1].reshape(-1, 3)    # RGB
+        for e, k in targets:
+            writers[e].put(k, name, data)
+            pixels[e][name].append(sample)
+    if needed:
+        (name, missing), _ = next(iter(needed.items()))
+        raise BagError(f'{bag.path}: topic {cams[name]}: message {missing} was indexed but '
+                       f'not found when reading frames (the bag changed while converting?)')
+    out = []
+    for e, writer in writers.items():
+        written = writer.close()
+        if written != plans[e]['state'].shape[0]:
+            raise BagError(f'{bag.path}: episode {e}: wrote {written} frames, planned '
+                           f'{plans[e]["state"].shape[0]}')
+        stats = {camera_key(n): image_stats(np.concatenate(p), len(p))
+                 for n, p in pixels[e].items()}
+        out.append((writer.path, stats))
+    return out
+
+
+def convert_bag(path: Path, profile: BagProfile, features: dict, work_dir: Path,
+                instruction: str | None, sha256: str) -> tuple[list[EpisodePart],
+                                                                list[EpisodeReport]]:
+    """Everything for one bag. :return: the kept episodes' parts, and every episode's report.
+
+    :param instruction: the CLI's, which wins over a sidecar file, the instruction topic and
+        the profile's default, in that order.
+    """
+    with Bag(path) as bag:
+        index = _index_pass(bag, profile)
+        task = instruction or _sidecar_instruction(path) or index['instruction'] \
+            or profile.instruction
+        if not task:
+            raise BagError(f'{path}: no instruction: give --instruction, a sidecar '
+                           f'{_sidecar_path(path).name}, a message on '
+                           f'{profile.instruction_topic}, or instruction in the profile')
+        plans = plan_episodes(bag, profile, index)
+        kept = [p for p in plans if 'grid' in p]
+        written = write_parts(bag, profile, index, plans, features, work_dir,
+                              stem=f'{sha256[:12]}') if kept else []
+    parts = []
+    for (part_path, image_stats_), plan in zip(written, kept):
+        stats = {'observation.state': compute_stats(plan['state']),
+                 'action': compute_stats(plan['action']), **image_stats_}
+        frames = plan['state'].shape[0]
+        ks = np.arange(frames)
+        stats['timestamp'] = compute_stats((ks / profile.fps).astype(np.float32))
+        stats['frame_index'] = compute_stats(ks)
+        record = EpisodeRecord(length=frames, task=task, stats=stats,
+                               source={'bag': str(path), 'sha256': sha256,
+                                       'episode_in_bag': plan['report'].episode,
+                                       'grid_start_ns': int(plan['grid'][0])})
+        parts.append(EpisodePart(part_path, record, plan['report']))
+    return parts, [p['report'] for p in plans]
+
+
+def _sidecar_path(path: Path) -> Path:
+    """instruction.txt inside a bag directory, or <bag file>.instruction.txt beside it."""
+    return path / 'instruction.txt' if path.is_dir() else path.with_name(
+        path.name + '.instruction.txt')
+
+
+def _sidecar_instruction(path: Path) -> str | None:
+    sidecar = _sidecar_path(path)
+    return sidecar.read_text().strip() or None if sidecar.is_file() else None
