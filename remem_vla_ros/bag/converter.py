@@ -2,17 +2,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """bag2dataset: bags -> one LeRobot v3.0 dataset, in parallel, atomically.
 
-Each bag is converted in a worker process into part files in a staging directory beside the
-output (episode.py); the parent then places the parts into the dataset's data files in bag order
-(so the result does not depend on which worker finished first) and writes the meta files. Only
-when everything is written does the staging directory take the output's name (one rename); a
-failed or interrupted run leaves at most a ``.partial-*`` directory, never something that looks
-like a dataset. Appending builds the new dataset beside the old one from hard links of its
-files and swaps the two the same way.
+Two parallel phases over worker processes (episode.py): index every bag (pass 1, small
+results), then, after the parent has given each kept episode its place in bag order (so the
+result does not depend on which worker finished first), write every bag's frames straight into
+their episodes' data files (pass 2). The dataset is built in a staging directory beside the
+output; only when everything is written does it take the output's name (one rename), so a
+failed or interrupted run leaves nothing that looks like a dataset. Appending builds the new
+dataset beside the old one from hard links of its files and swaps the two the same way.
 """
 from __future__ import annotations
 
-import logging
 import os
 import shutil
 import tempfile
@@ -21,12 +20,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from remem_vla_ros.bag.episode import EpisodePart, EpisodeReport, convert_bag
+from remem_vla_ros.bag.episode import EpisodeReport, index_bag, write_frames
 from remem_vla_ros.bag.profile import BagProfile
-from remem_vla_ros.bag.reading import BagError, bag_sha256, find_bags
+from remem_vla_ros.bag.reading import BagError, find_bags
 from remem_vla_ros.data.lerobot import DatasetError, DatasetWriter, make_features
-
-log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -48,12 +45,6 @@ class Summary:
         for bag, error in self.failures:
             out.append(f'  FAILED {bag}: {error}')
         return out
-
-
-def _convert_one(path: str, profile: BagProfile, features: dict, work_dir: str,
-                 instruction: str | None) -> tuple[list[EpisodePart], list[EpisodeReport]]:
-    sha = bag_sha256(Path(path))
-    return convert_bag(Path(path), profile, features, Path(work_dir), instruction, sha)
 
 
 def features_for(profile: BagProfile) -> dict[str, dict[str, Any]]:
@@ -89,27 +80,6 @@ def convert(inputs: list[str | Path], out: str | Path, profile: BagProfile,
     summary = Summary(out=out)
     try:
         features = features_for(profile)
-        work = staging / '.parts'
-        work.mkdir()
-        results: dict[Path, tuple[list[EpisodePart], list[EpisodeReport]]] = {}
-        bar = tqdm(total=len(bags), unit='bag', desc='bag2dataset', disable=not progress)
-        with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
-            futures = {pool.submit(_convert_one, str(b), profile, features, str(work),
-                                   instruction): b for b in bags}
-            for future in as_completed(futures):
-                bag = futures[future]
-                try:
-                    results[bag] = future.result()
-                except BagError as error:
-                    if not keep_going:
-                        for f in futures:
-                            f.cancel()
-                        raise
-                    summary.failures.append((str(bag), str(error)))
-                bar.update(1)
-                bar.set_postfix(frames=sum(p.record.length for r in results.values()
-                                           for p in r[0]))
-        bar.close()
         metadata = {'joint_names': list(profile.joint_names),
                     'camera_names': list(profile.camera_names), 'fps': profile.fps,
                     'robot_type': profile.robot_type, 'state_names': list(profile.state_names),
@@ -123,25 +93,54 @@ def convert(inputs: list[str | Path], out: str | Path, profile: BagProfile,
                                           profile.robot_type, metadata)
         else:
             writer = DatasetWriter(staging, features, profile.fps, profile.robot_type, metadata)
-        for bag in bags:           # bag order, not completion order: reproducible output
-            if bag not in results:
-                continue
-            parts, reports = results[bag]
-            summary.reports.extend(reports)
-            for part in parts:
-                writer.add_episode(part.path, part.record)
-                part.path.unlink()
-                summary.episodes += 1
-                summary.frames += part.record.length
-        if summary.episodes == 0:
-            raise BagError('no episode could be converted:\n' + '\n'.join(summary.lines()[1:]))
-        writer.finish()
-        shutil.rmtree(work)
+        bar = tqdm(total=2 * len(bags), unit='pass', desc='bag2dataset', disable=not progress)
+        with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+            plans = _run(pool, bar, summary, keep_going,
+                         {pool.submit(index_bag, b, profile, instruction): b for b in bags})
+            placements = {}
+            for bag in bags:           # bag order, not completion order: reproducible output
+                if bag in plans:
+                    summary.reports.extend(plans[bag].reports)
+                    placements[bag] = [writer.place(e['state'].shape[0], plans[bag].task)
+                                       for e in plans[bag].kept]
+            bar.total = len(bags) + len(plans)
+            records = _run(pool, bar, summary, keep_going, {
+                pool.submit(write_frames, plans[b], profile, features, staging, placements[b]):
+                b for b in plans if placements[b]})
+        bar.close()
+        for bag in set(placements) - set(records):    # failed while writing: no orphans
+            for placement in placements[bag]:
+                placement.path(staging).unlink(missing_ok=True)
+        written = [(p, r) for bag in records for p, r in zip(placements[bag], records[bag])]
+        summary.episodes = len(written)
+        summary.frames = sum(r.length for _, r in written)
+        if not written:
+            raise BagError('no episode could be converted:\n'
+                           + '\n'.join(summary.lines()[1:]))
+        writer.finish(written)
         _publish(staging, out, append)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return summary
+
+
+def _run(pool, bar, summary: Summary, keep_going: bool, futures: dict) -> dict[Path, Any]:
+    """Results of one parallel phase by bag; a failing bag stops everything unless
+    ``keep_going``, where it is listed in the summary instead."""
+    results = {}
+    for future in as_completed(futures):
+        bag = futures[future]
+        try:
+            results[bag] = future.result()
+        except BagError as error:
+            if not keep_going:
+                for f in futures:
+                    f.cancel()
+                raise
+            summary.failures.append((str(bag), str(error)))
+        bar.update(1)
+    return results
 
 
 def _publish(staging: Path, out: Path, append: bool) -> None:

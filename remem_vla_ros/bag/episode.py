@@ -2,12 +2,14 @@
 # SPDX-License-Identifier: Apache-2.0
 """One bag -> its episodes as part files: the two passes of bag2dataset.
 
-Pass 1 (index) reads every message of the profile's topics once, keeping only small things:
-stamps (read from the CDR header without deserialising images), joint positions, gripper
-values, the instruction, episode markers. The grid, the selection of messages, staleness and
-actions are computed from that alone. Pass 2 (frames) reads the camera topics again, decodes
-only the selected images, and streams rows in frame order into a part parquet file, holding a
-few frames at a time: memory does not grow with the bag's length.
+Pass 1 (``index_bag``) reads every message of the profile's topics once, keeping only small
+things: stamps (read from the CDR header without deserialising images), joint positions,
+gripper values, the instruction, episode markers. The grid, the selection of messages,
+staleness and actions are computed from that alone (a picklable BagPlan). The converter then
+gives each episode its final place in the dataset, and pass 2 (``write_frames``) reads the
+camera topics again, decodes only the selected images, and streams rows in frame order straight
+into the episode's data file, holding a few frames at a time: memory does not grow with the
+bag's length, and no byte is copied twice.
 
 Action at grid point t = the state at t + 1 (six absolute joint positions and the binary
 gripper), so an episode of G grid points has G - 1 frames.
@@ -22,20 +24,19 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from remem_vla_ros.bag.images import IMAGE_TYPES, ImageError, decode, square_resize
+from remem_vla_ros.bag.images import IMAGE_TYPES, ImageError, to_stored
 from remem_vla_ros.bag.profile import BagProfile
-from remem_vla_ros.bag.reading import Bag, BagError, header_stamp_ns
+from remem_vla_ros.bag.reading import Bag, BagError, bag_sha256, header_stamp_ns
 from remem_vla_ros.bag.sync import (first_decrease, longest_fresh_run, make_grid, select,
                                     stale_stretches)
-from remem_vla_ros.data.image_codec import encode
+from remem_vla_ros.data.image_codec import ImageCodecError
 from remem_vla_ros.data.lerobot import (ROW_GROUP_ROWS, EpisodeRecord, IMAGE_STRUCT,
-                                        camera_key, capture_key, data_schema)
+                                        Placement, camera_key, capture_key, data_schema)
 from remem_vla_ros.data.stats import compute_stats, image_stats
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 GRIPPER_TYPES = ('std_msgs/msg/Float64MultiArray', 'std_msgs/msg/Float64')
 STRING = 'std_msgs/msg/String'
-PIXEL_STRIDE = 16    # image stats sample every 16th pixel in each direction
 
 
 @dataclass
@@ -61,10 +62,23 @@ class EpisodeReport:
 
 
 @dataclass
-class EpisodePart:
+class BagPlan:
+    """Pass 1's result for one bag: everything pass 2 needs, and what to report."""
+
     path: Path
-    record: EpisodeRecord
-    report: EpisodeReport
+    sha256: str
+    task: str
+    cams: dict[str, str]                  # camera name -> topic
+    types: dict[str, str]                 # topic -> message type
+    plans: list[dict[str, Any]]           # per episode in the bag; kept ones have 'grid'
+
+    @property
+    def kept(self) -> list[dict[str, Any]]:
+        return [p for p in self.plans if 'grid' in p]
+
+    @property
+    def reports(self) -> list[EpisodeReport]:
+        return [p['report'] for p in self.plans]
 
 
 class _Hysteresis:
@@ -243,16 +257,18 @@ def plan_episodes(bag: Bag, profile: BagProfile, index: dict[str, Any]) -> list[
     return plans
 
 
-class _PartWriter:
-    """Rows of one episode, in order, into a part parquet file, a row group at a time."""
+class _EpisodeWriter:
+    """Rows of one episode, in order, into its data file, a row group at a time."""
 
-    def __init__(self, path: Path, features: dict, plan: dict[str, Any], fps: float) -> None:
+    def __init__(self, path: Path, features: dict, plan: dict[str, Any], fps: float,
+                 placement: Placement, camera_names: list[str]) -> None:
         self.path = path
         self.schema = data_schema(features)
         self.writer = pq.ParquetWriter(path, self.schema)
         self.plan = plan
         self.fps = fps
-        self.camera_names: list[str] = []
+        self.placement = placement
+        self.camera_names = camera_names
         self.pending: dict[int, dict[str, bytes]] = {}
         self.rows: list[dict[str, bytes]] = []
         self.next = 0
@@ -271,12 +287,11 @@ class _PartWriter:
             return
         start = self.next - len(self.rows)
         ks = np.arange(start, self.next)
-        p = self.plan
+        p, n = self.plan, len(ks)
         columns = {}
         for cam in self.camera_names:
             columns[camera_key(cam)] = pa.array(
                 [{'bytes': r[cam], 'path': None} for r in self.rows], IMAGE_STRUCT)
-        n = len(ks)
         columns['observation.state'] = pa.FixedSizeListArray.from_arrays(
             pa.array(p['state'][ks].reshape(-1)), p['state'].shape[1])
         columns['action'] = pa.FixedSizeListArray.from_arrays(
@@ -285,8 +300,9 @@ class _PartWriter:
             columns[capture_key(name)] = pa.array(values[ks], pa.float64())
         columns['timestamp'] = pa.array((ks / self.fps).astype(np.float32))
         columns['frame_index'] = pa.array(ks, pa.int64())
-        for placeholder in ('episode_index', 'index', 'task_index'):
-            columns[placeholder] = pa.array(np.zeros(n, dtype=np.int64))
+        columns['episode_index'] = pa.array(np.full(n, self.placement.episode_index))
+        columns['index'] = pa.array(self.placement.first_index + ks, pa.int64())
+        columns['task_index'] = pa.array(np.full(n, self.placement.task_index))
         self.writer.write_table(pa.table(columns, schema=self.schema))
         self.rows = []
 
@@ -296,82 +312,84 @@ class _PartWriter:
         return self.next
 
 
-def write_parts(bag: Bag, profile: BagProfile, index: dict[str, Any], plans: list[dict],
-                features: dict, work_dir: Path, stem: str) -> list[tuple[Path, dict]]:
-    """Pass 2: stream the selected frames of every planned episode into part files.
+def write_frames(plan: BagPlan, profile: BagProfile, features: dict, root: Path,
+                 placements: list[Placement]) -> list[EpisodeRecord]:
+    """Pass 2: stream the selected frames of the bag's kept episodes into their data files.
 
-    :return: per kept episode, its part path and image stats.
+    :param placements: one per kept episode, in order.
+    :return: the episodes' records (length, task, stats, source), in the same order.
     """
-    cams, types = index['cams'], index['types']
+    cams, types = plan.cams, plan.types
+    kept = plan.kept
     topic_camera = {topic: name for name, topic in cams.items()}
     # (camera, message ordinal) -> [(episode, frame)]: a frame may reuse a message.
     needed: dict[tuple[str, int], list[tuple[int, int]]] = {}
-    writers: dict[int, _PartWriter] = {}
-    pixels: dict[int, dict[str, list[np.ndarray]]] = {}
-    for e, plan in enumerate(plans):
-        if 'grid' not in plan:
-            continue
-        frames = plan['state'].shape[0]
+    writers = []
+    pixels: list[dict[str, list[np.ndarray]]] = []
+    for e, (episode, placement) in enumerate(zip(kept, placements)):
+        frames = episode['state'].shape[0]
         for name, topic in cams.items():
-            for k, ordinal in enumerate(plan['selection'][topic][:frames]):
+            for k, ordinal in enumerate(episode['selection'][topic][:frames]):
                 needed.setdefault((name, int(ordinal)), []).append((e, k))
-        writer = _PartWriter(work_dir / f'{stem}-{e:03d}.parquet', features, plan, profile.fps)
-        writer.camera_names = list(cams)
-        writers[e] = writer
-        pixels[e] = {name: [] for name in cams}
+        writers.append(_EpisodeWriter(placement.path(root), features, episode, profile.fps,
+                                      placement, list(cams)))
+        pixels.append({name: [] for name in cams})
     ordinal = dict.fromkeys(cams, -1)
     source_size: dict[str, tuple[int, int]] = {}
     size = profile.image_size
-    for topic, _, raw in bag.messages(list(cams.values())):
-        name = topic_camera[topic]
-        ordinal[name] += 1
-        targets = needed.pop((name, ordinal[name]), None)
-        if targets is None:
-            continue
-        msg = bag.deserialize(raw, types[topic], topic)
-        try:
-            bgr, jpeg = decode(msg, types[topic])
-        except ImageError as error:
-            raise BagError(f'{bag.path}: topic {topic}: message {ordinal[name]}: '
-                           f'{error}') from None
-        shape = bgr.shape[:2]
-        if source_size.setdefault(name, shape) != shape:
-            raise BagError(f'{bag.path}: topic {topic}: image size changed mid-bag from '
-                           f'{source_size[name][1]}x{source_size[name][0]} to {shape[1]}x'
-                           f'{shape[0]} at message {ordinal[name]}')
-        if jpeg is not None and shape == (size, size) and profile.image_format == 'jpeg':
-            frame, data = bgr, jpeg   # stored as received: no second lossy encode
-        else:
-            frame = square_resize(bgr, size)
-            data = encode(frame, profile.image_format, profile.jpeg_quality)
-        sample = frame[::PIXEL_STRIDE, ::PIXEL_STRIDE, ::-1].reshape(-1, 3)    # RGB
-        for e, k in targets:
-            writers[e].put(k, name, data)
-            pixels[e][name].append(sample)
+    with Bag(plan.path) as bag:
+        for topic, _, raw in bag.messages(list(cams.values())):
+            name = topic_camera[topic]
+            ordinal[name] += 1
+            targets = needed.pop((name, ordinal[name]), None)
+            if targets is None:
+                continue
+            msg = bag.deserialize(raw, types[topic], topic)
+            try:
+                data, sample, shape = to_stored(msg, types[topic], size, profile.image_format,
+                                                profile.jpeg_quality)
+            except (ImageError, ImageCodecError) as error:
+                raise BagError(f'{bag.path}: topic {topic}: message {ordinal[name]}: '
+                               f'{error}') from None
+            if source_size.setdefault(name, shape) != shape:
+                raise BagError(f'{bag.path}: topic {topic}: image size changed mid-bag from '
+                               f'{source_size[name][1]}x{source_size[name][0]} to {shape[1]}x'
+                               f'{shape[0]} at message {ordinal[name]}')
+            for e, k in targets:
+                writers[e].put(k, name, data)
+                pixels[e][name].append(sample)
     if needed:
         (name, missing), _ = next(iter(needed.items()))
-        raise BagError(f'{bag.path}: topic {cams[name]}: message {missing} was indexed but '
+        raise BagError(f'{plan.path}: topic {cams[name]}: message {missing} was indexed but '
                        f'not found when reading frames (the bag changed while converting?)')
-    out = []
-    for e, writer in writers.items():
-        written = writer.close()
-        if written != plans[e]['state'].shape[0]:
-            raise BagError(f'{bag.path}: episode {e}: wrote {written} frames, planned '
-                           f'{plans[e]["state"].shape[0]}')
-        stats = {camera_key(n): image_stats(np.concatenate(p), len(p))
-                 for n, p in pixels[e].items()}
-        out.append((writer.path, stats))
-    return out
+    records = []
+    for episode, writer, pix in zip(kept, writers, pixels):
+        frames = episode['state'].shape[0]
+        if writer.close() != frames:
+            raise BagError(f'{plan.path}: episode {episode["report"].episode}: wrote '
+                           f'{writer.next} frames, planned {frames}')
+        ks = np.arange(frames)
+        stats = {'observation.state': compute_stats(episode['state']),
+                 'action': compute_stats(episode['action']),
+                 **{camera_key(n): image_stats(np.concatenate(p), len(p))
+                    for n, p in pix.items()},
+                 'timestamp': compute_stats((ks / profile.fps).astype(np.float32)),
+                 'frame_index': compute_stats(ks)}
+        records.append(EpisodeRecord(
+            length=frames, task=plan.task, stats=stats,
+            source={'bag': str(plan.path), 'sha256': plan.sha256,
+                    'episode_in_bag': episode['report'].episode,
+                    'grid_start_ns': int(episode['grid'][0])}))
+    return records
 
 
-def convert_bag(path: Path, profile: BagProfile, features: dict, work_dir: Path,
-                instruction: str | None, sha256: str) -> tuple[list[EpisodePart],
-                                                                list[EpisodeReport]]:
-    """Everything for one bag. :return: the kept episodes' parts, and every episode's report.
+def index_bag(path: Path, profile: BagProfile, instruction: str | None) -> BagPlan:
+    """Pass 1 and planning for one bag.
 
     :param instruction: the CLI's, which wins over a sidecar file, the instruction topic and
         the profile's default, in that order.
     """
+    sha256 = bag_sha256(path)
     with Bag(path) as bag:
         index = _index_pass(bag, profile)
         task = instruction or _sidecar_instruction(path) or index['instruction'] \
@@ -381,23 +399,8 @@ def convert_bag(path: Path, profile: BagProfile, features: dict, work_dir: Path,
                            f'{_sidecar_path(path).name}, a message on '
                            f'{profile.instruction_topic}, or instruction in the profile')
         plans = plan_episodes(bag, profile, index)
-        kept = [p for p in plans if 'grid' in p]
-        written = write_parts(bag, profile, index, plans, features, work_dir,
-                              stem=f'{sha256[:12]}') if kept else []
-    parts = []
-    for (part_path, image_stats_), plan in zip(written, kept):
-        stats = {'observation.state': compute_stats(plan['state']),
-                 'action': compute_stats(plan['action']), **image_stats_}
-        frames = plan['state'].shape[0]
-        ks = np.arange(frames)
-        stats['timestamp'] = compute_stats((ks / profile.fps).astype(np.float32))
-        stats['frame_index'] = compute_stats(ks)
-        record = EpisodeRecord(length=frames, task=task, stats=stats,
-                               source={'bag': str(path), 'sha256': sha256,
-                                       'episode_in_bag': plan['report'].episode,
-                                       'grid_start_ns': int(plan['grid'][0])})
-        parts.append(EpisodePart(part_path, record, plan['report']))
-    return parts, [p['report'] for p in plans]
+    return BagPlan(path=path, sha256=sha256, task=task, cams=index['cams'],
+                   types=index['types'], plans=plans)
 
 
 def _sidecar_path(path: Path) -> Path:

@@ -91,8 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
         description='Write synthetic bags (two 30 Hz cameras, 125 Hz joint states), time the '
                     'raw read+decode bound and the conversion on the same bag, the speed-up '
                     'with workers, and peak RSS for a bag and a 4x longer one. Prints JSON.')
-    throughput.add_argument('--duration', type=float, default=10.0,
-                            help='seconds per bag (default 10)')
+    throughput.add_argument('--duration', type=float, default=20.0,
+                            help='seconds per bag (default 20)')
     throughput.add_argument('--width', type=int, default=640, help='camera width (640)')
     throughput.add_argument('--height', type=int, default=480, help='camera height (480)')
     throughput.add_argument('--raw', action='store_true',

@@ -7,10 +7,13 @@
     DIR/meta/tasks.parquet                      task string (index) -> task_index
     DIR/meta/episodes/chunk-000/file-000.parquet  one row per episode, with per-episode stats
     DIR/meta/remem_vla_ros.json                 ours: joint/camera names, sources with sha256
-    DIR/data/chunk-XXX/file-YYY.parquet         the frames, episode after episode, in order
+    DIR/data/chunk-XXX/file-YYY.parquet         the frames of one episode, in order
 
 Cameras are ``image`` features: encoded bytes inside the parquet (struct {bytes, path}), so a
-frame is one sequential read. info.json is written last: without it nothing here is a dataset.
+frame is one sequential read. We write one data file per episode (v3.0 lets an episode name its
+file), so episodes are written in parallel straight into their final files; a 600-frame episode
+of two 256x256 JPEG views is about 25 MB, under the 100 MB file target. info.json is written
+last: without it nothing here is a dataset.
 """
 from __future__ import annotations
 
@@ -96,7 +99,7 @@ def data_schema(features: dict[str, dict[str, Any]]) -> pa.Schema:
 
 @dataclass
 class EpisodeRecord:
-    """One episode's row in meta/episodes, before placement in the data files."""
+    """One episode's row in meta/episodes, before its place in the dataset is final."""
 
     length: int
     task: str
@@ -104,12 +107,27 @@ class EpisodeRecord:
     source: dict[str, Any] = field(default_factory=dict)
 
 
-class DatasetWriter:
-    """Builds a dataset in a staging directory, episode by episode, from episode part files.
+@dataclass(frozen=True)
+class Placement:
+    """Where an episode goes: its indices and its data file (one file per episode, so
+    episodes can be written in parallel, each straight into its final file)."""
 
-    A part is a parquet file with the data schema whose episode_index, index and task_index
-    are placeholders; they are rewritten here while its row groups are copied, so parts can be
-    produced in parallel without knowing where they will land.
+    episode_index: int
+    first_index: int                      # global ``index`` of its first frame
+    task_index: int
+    chunk: int
+    file: int
+
+    def path(self, root: Path) -> Path:
+        return Path(root) / DATA_PATH.format(chunk_index=self.chunk, file_index=self.file)
+
+
+class DatasetWriter:
+    """Builds a dataset in a staging directory: ``place`` episodes (indices, file), let them be
+    written (in any order, in parallel), then ``finish`` with the records of those written.
+
+    If some placed episodes were never written (a bag failed while writing frames), ``finish``
+    renumbers the later ones and rewrites their index columns, so indices stay contiguous.
     """
 
     def __init__(self, root: Path, features: dict[str, dict[str, Any]], fps: float,
@@ -120,13 +138,12 @@ class DatasetWriter:
         self.robot_type = robot_type
         self.metadata = metadata
         self.schema = data_schema(features)
-        self.episodes: list[dict[str, Any]] = []
+        self.episodes: list[dict[str, Any]] = []      # rows already final (appended-to data)
         self.tasks: dict[str, int] = {}
         self.sources: list[dict[str, Any]] = []
-        self._file = (0, 0)            # (chunk, file) being written
-        self._writer: pq.ParquetWriter | None = None
+        self._placed: list[Placement] = []
         self._next_index = 0
-        self._file_bytes = 0
+        self._next_file = 0                           # chunk * CHUNKS_SIZE + file
 
     @classmethod
     def extend(cls, root: Path, existing: Path, features: dict[str, dict[str, Any]],
@@ -142,80 +159,55 @@ class DatasetWriter:
             target = root / path.relative_to(existing)
             if path.is_dir():
                 target.mkdir(parents=True, exist_ok=True)
-            elif not path.match('meta/*') and not path.match('meta/episodes/*/*'):
+            elif path.relative_to(existing).parts[0] != 'meta':
                 target.parent.mkdir(parents=True, exist_ok=True)
-                target.hardlink_to(path)
-        episodes = pq.read_table(existing / EPISODES_PATH).to_pylist()
-        writer.episodes = episodes
+                target.hardlink_to(path)    # existing files are never rewritten
+        writer.episodes = pq.read_table(existing / EPISODES_PATH).to_pylist()
         tasks = pq.read_table(existing / 'meta/tasks.parquet').to_pylist()
         writer.tasks = {t['task']: t['task_index'] for t in tasks}
         ours = existing / 'meta/remem_vla_ros.json'
         if ours.exists():
             writer.sources = json.loads(ours.read_text()).get('sources', [])
         writer._next_index = info['total_frames']
-        last = max((e['data/chunk_index'], e['data/file_index']) for e in episodes)
-        # New episodes go to new files: existing files are never rewritten.
-        chunk, file = last[0], last[1] + 1
-        writer._file = (chunk + file // CHUNKS_SIZE, file % CHUNKS_SIZE)
+        writer._next_file = 1 + max(e['data/chunk_index'] * CHUNKS_SIZE + e['data/file_index']
+                                    for e in writer.episodes)
         return writer
 
-    def _data_path(self) -> Path:
-        chunk, file = self._file
-        return self.root / DATA_PATH.format(chunk_index=chunk, file_index=file)
+    def place(self, length: int, task: str) -> Placement:
+        chunk, file = divmod(self._next_file, CHUNKS_SIZE)
+        placement = Placement(episode_index=len(self.episodes) + len(self._placed),
+                              first_index=self._next_index,
+                              task_index=self.tasks.setdefault(task, len(self.tasks)),
+                              chunk=chunk, file=file)
+        self._placed.append(placement)
+        self._next_index += length
+        self._next_file += 1
+        placement.path(self.root).parent.mkdir(parents=True, exist_ok=True)
+        return placement
 
-    def _roll_if_full(self) -> None:
-        # Sized by the parts' bytes (the same encoded frames): the writer buffers, the disk lags.
-        if self._writer is not None and self._file_bytes > DATA_FILES_SIZE_MB * 1e6:
-            self._writer.close()
-            self._file_bytes = 0
-            self._writer = None
-            chunk, file = self._file
-            file += 1
-            self._file = (chunk + file // CHUNKS_SIZE, file % CHUNKS_SIZE)
-
-    def add_episode(self, part: Path, record: EpisodeRecord) -> None:
-        self._roll_if_full()
-        path = self._data_path()
-        if self._writer is None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = pq.ParquetWriter(path, self.schema)
+    def finish(self, written: list[tuple[Placement, EpisodeRecord]]) -> None:
+        """Write the meta files for the episodes that were written; info.json last, so only a
+        finished dataset has one."""
+        written = sorted(written, key=lambda pr: pr[0].episode_index)
         episode_index = len(self.episodes)
-        task_index = self.tasks.setdefault(record.task, len(self.tasks))
-        first = self._next_index
-        source = pq.ParquetFile(part)
-        written = 0
-        for group in range(source.num_row_groups):
-            table = source.read_row_group(group)
-            n = table.num_rows
-            for name, values in (('episode_index', pa.array([episode_index] * n, pa.int64())),
-                                 ('index', pa.array(range(first + written, first + written + n),
-                                                    pa.int64())),
-                                 ('task_index', pa.array([task_index] * n, pa.int64()))):
-                table = table.set_column(table.schema.get_field_index(name), name, values)
-            self._writer.write_table(table.cast(self.schema), row_group_size=ROW_GROUP_ROWS)
-            written += n
-        if written != record.length:
-            raise DatasetError(f'{part}: {written} rows, expected {record.length}')
-        self._next_index += written
-        chunk, file = self._file
-        row = {'episode_index': episode_index, 'tasks': [record.task], 'length': written,
-               'data/chunk_index': chunk, 'data/file_index': file,
-               'dataset_from_index': first, 'dataset_to_index': first + written,
-               'meta/episodes/chunk_index': 0, 'meta/episodes/file_index': 0}
-        for feature, stats in record.stats.items():
-            for stat in STAT_NAMES:
-                row[f'stats/{feature}/{stat}'] = stats[stat]
-        self.episodes.append(row)
-        if record.source:
-            self.sources.append({'episode_index': episode_index, **record.source})
-        self._file_bytes += part.stat().st_size
-
-    def finish(self) -> None:
-        """Write the meta files; info.json last, so only a finished dataset has one."""
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
-        if not self.episodes:
+        index = self.episodes[-1]['dataset_to_index'] if self.episodes else 0
+        for placement, record in written:
+            if (placement.episode_index, placement.first_index) != (episode_index, index):
+                self._renumber(placement, episode_index, index)
+            row = {'episode_index': episode_index, 'tasks': [record.task],
+                   'length': record.length, 'data/chunk_index': placement.chunk,
+                   'data/file_index': placement.file, 'dataset_from_index': index,
+                   'dataset_to_index': index + record.length,
+                   'meta/episodes/chunk_index': 0, 'meta/episodes/file_index': 0}
+            for feature, stats in record.stats.items():
+                for stat in STAT_NAMES:
+                    row[f'stats/{feature}/{stat}'] = stats[stat]
+            self.episodes.append(row)
+            if record.source:
+                self.sources.append({'episode_index': episode_index, **record.source})
+            episode_index += 1
+            index += record.length
+        if not written:
             raise DatasetError('no episodes to write')
         meta = self.root / 'meta'
         (meta / 'episodes/chunk-000').mkdir(parents=True, exist_ok=True)
@@ -231,16 +223,26 @@ class DatasetWriter:
         (meta / 'stats.json').write_text(json.dumps(stats, indent=2))
         (meta / 'remem_vla_ros.json').write_text(json.dumps(
             {**self.metadata, 'sources': self.sources}, indent=2))
-        total = self._next_index
         info = {
             'codebase_version': CODEBASE_VERSION, 'robot_type': self.robot_type,
-            'total_episodes': len(self.episodes), 'total_frames': total,
+            'total_episodes': len(self.episodes), 'total_frames': index,
             'total_tasks': len(self.tasks), 'chunks_size': CHUNKS_SIZE,
             'data_files_size_in_mb': DATA_FILES_SIZE_MB,
             'video_files_size_in_mb': VIDEO_FILES_SIZE_MB, 'fps': self.fps,
             'splits': {'train': f'0:{len(self.episodes)}'}, 'data_path': DATA_PATH,
             'video_path': None, 'features': self.features}
         (meta / 'info.json').write_text(json.dumps(info, indent=2))
+
+    def _renumber(self, placement: Placement, episode_index: int, first_index: int) -> None:
+        """Rewrite one episode file's episode_index and index columns (rare: after a failure)."""
+        path = placement.path(self.root)
+        table = pq.read_table(path)
+        n = table.num_rows
+        for name, values in (('episode_index', pa.array([episode_index] * n, pa.int64())),
+                             ('index', pa.array(range(first_index, first_index + n),
+                                                pa.int64()))):
+            table = table.set_column(table.schema.get_field_index(name), name, values)
+        pq.write_table(table.cast(self.schema), path, row_group_size=ROW_GROUP_ROWS)
 
 
 def _episode_stats(row: dict[str, Any], feature: str) -> dict[str, list] | None:

@@ -266,13 +266,17 @@ def test_bad_bags_fail_clearly_and_leave_nothing(tmp_path, kind):
 
 
 def test_keep_going_converts_the_rest_and_lists_failures(tmp_path, capsys):
-    good = write_recording(tmp_path / 'good', Recording(**SMALL))
+    # The bad bag sorts first and fails only while writing frames (pass 2), after the good
+    # one was placed behind it: the good episode must be renumbered to index 0.
+    good = write_recording(tmp_path / 'z_good', Recording(**SMALL))
     bad, _ = write_bad(tmp_path, 'size_change')
     code = bag2dataset([str(good), str(bad), '--out', str(tmp_path / 'ds'), '--keep-going',
                         '--image-size', '64', '--no-progress'])
     out = capsys.readouterr().out
     assert code == 1 and 'FAILED' in out and 'size_change' in out
     assert LeRobotDataset(tmp_path / 'ds').num_episodes == 1
+    assert check_dataset(tmp_path / 'ds') == []
+    assert len(list((tmp_path / 'ds/data').rglob('*.parquet'))) == 1   # no orphan file
     code = bag2dataset([str(good), str(bad), '--out', str(tmp_path / 'ds2'), '--no-progress'])
     assert code == 1 and not (tmp_path / 'ds2').exists()
     assert 'image size changed' in capsys.readouterr().err
@@ -282,7 +286,7 @@ def test_an_interrupted_run_leaves_nothing_that_looks_like_a_dataset(tmp_path, m
     from remem_vla_ros.data import lerobot
     bag = write_recording(tmp_path / 'bag', Recording(**SMALL))
 
-    def interrupted(self):
+    def interrupted(self, written):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(lerobot.DatasetWriter, 'finish', interrupted)
