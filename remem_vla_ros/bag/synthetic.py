@@ -34,7 +34,9 @@ class Recording:
     cameras: dict[str, str] = field(default_factory=lambda: {
         'wrist': '/wrist_camera/color/image_raw',
         'third_person': '/third_person_camera/color/image_raw'})
-    compressed: bool = False          # CompressedImage (JPEG) instead of raw Image
+    compressed: bool = False          # CompressedImage instead of raw Image
+    compressed_format: str = 'jpeg'   # or 'png'
+    bag_version: int = 9              # rosbag2 metadata version: 9 (Jazzy) or 8 (Iron)
     encoding: str = 'rgb8'
     width: int = 320
     height: int = 240
@@ -88,10 +90,11 @@ def _stamp(ns: int):
 
 def image_message(rgb: np.ndarray, stamp_ns: int, rec: Recording):
     if rec.compressed:
-        ok, buf = cv2.imencode('.jpg', cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
-                               [cv2.IMWRITE_JPEG_QUALITY, 90])
+        png = rec.compressed_format == 'png'
+        ok, buf = cv2.imencode('.png' if png else '.jpg', cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
+                               [] if png else [cv2.IMWRITE_JPEG_QUALITY, 90])
         return TYPESTORE.types['sensor_msgs/msg/CompressedImage'](
-            header=_stamp(stamp_ns), format='rgb8; jpeg compressed bgr8',
+            header=_stamp(stamp_ns), format=f'rgb8; {rec.compressed_format} compressed bgr8',
             data=np.frombuffer(buf.tobytes(), dtype=np.uint8)), \
             'sensor_msgs/msg/CompressedImage'
     if rec.encoding == 'rgb8':
@@ -162,7 +165,7 @@ def write_recording(path: str | Path, rec: Recording | None = None) -> Path:
                            Command(layout=Layout(dim=[], data_offset=0),
                                    data=np.array([value]))))
     events.sort(key=lambda e: e[0])
-    with Writer(path, version=9, storage_plugin=plugin) as writer:
+    with Writer(path, version=rec.bag_version, storage_plugin=plugin) as writer:
         connections = {}
         for receive, topic, msgtype, msg in events:
             if topic not in connections:

@@ -163,6 +163,16 @@ def test_bare_mcap_file_and_raw_encodings(tmp_path):
     assert np.array_equal(image[..., 0], image[..., 1])
 
 
+def test_png_compressed_images_and_older_metadata(tmp_path):
+    bag = write_recording(tmp_path / 'bag', Recording(compressed=True, compressed_format='png',
+                                                      bag_version=8, storage='sqlite3',
+                                                      **SMALL))
+    assert 'version: 8' in (bag / 'metadata.yaml').read_text()
+    convert([bag], tmp_path / 'ds', profile(), progress=False)
+    frame = next(LeRobotDataset(tmp_path / 'ds').frames(0))
+    assert abs(float(frame.images['third_person'][..., 0].mean()) - 160) < 8
+
+
 def test_episode_markers_split_a_bag(tmp_path):
     bag = write_recording(tmp_path / 'bag', Recording(duration_s=4.0, width=96, height=80,
                                                       markers_s=(0.0, 2.0)))
