@@ -59,6 +59,7 @@ TEST_REQUIRES = [
 ROS_EXECUTABLES = {
     'mock_arm_node': 'remem_vla_ros.cli.executables:mock_arm_node',
     'bag2dataset': 'remem_vla_ros.cli.bag2dataset:main',
+    'train': 'remem_vla_ros.cli.train:main',
 }
 
 setup(
@@ -70,6 +71,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/bag2dataset', glob('config/bag2dataset/*.yaml')),
+        (f'share/{PACKAGE}/config/train', glob('config/train/*.yaml')),
     ],
     python_requires='>=3.11',
     install_requires=INSTALL_REQUIRES,

@@ -35,6 +35,11 @@ def _bag2dataset(args: argparse.Namespace) -> int:
     return bag2dataset(args.args, prog='remem-vla bag2dataset')
 
 
+def _train(args: argparse.Namespace) -> int:
+    from remem_vla_ros.cli.train import main as train
+    return train(args.args, prog='remem-vla train')
+
+
 def _docs(args: argparse.Namespace) -> int:
     from remem_vla_ros.cli.docs import update_readme
     return update_readme(args.write, check=args.check)
@@ -106,6 +111,11 @@ def build_parser() -> argparse.ArgumentParser:
     convert.add_argument('args', nargs=argparse.REMAINDER)
     convert.set_defaults(func=_bag2dataset)
 
+    train = sub.add_parser('train', add_help=False,
+                           help='train ReMem-VLA with slot streaming (see --help)')
+    train.add_argument('args', nargs=argparse.REMAINDER)
+    train.set_defaults(func=_train)
+
     docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
     docs.add_argument('--write', default='README.md', help='file to update (default README.md)')
     docs.add_argument('--check', action='store_true',
@@ -114,7 +124,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Subcommands with their own parser: everything after the name is theirs (argparse's REMAINDER
+# would not pass on a leading --option).
+PASSTHROUGH = {'bag2dataset': _bag2dataset, 'train': _train}
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in PASSTHROUGH:
+        return PASSTHROUGH[argv[0]](argparse.Namespace(args=argv[1:]))
     args = build_parser().parse_args(argv)
     return args.func(args)
 

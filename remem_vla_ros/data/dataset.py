@@ -25,6 +25,21 @@ CAMERA_PREFIX = 'observation.images.'
 
 
 @dataclass(frozen=True)
+class EpisodeData:
+    """A whole episode in memory, images still encoded (a 600-frame episode of two 256x256
+    JPEG views is about 25 MB): one sequential read, then frames decode on demand."""
+
+    images: dict[str, list[bytes]]   # camera -> encoded frames
+    state: np.ndarray                # (T, S) float32
+    action: np.ndarray               # (T, A) float32
+    task: str
+
+    @property
+    def length(self) -> int:
+        return self.state.shape[0]
+
+
+@dataclass(frozen=True)
 class Frame:
     """One frame of an episode."""
 
@@ -109,6 +124,32 @@ class LeRobotDataset:
                 groups.append((first, file.metadata.row_group(g).num_rows))
             self._file_starts[path] = groups
         return self._file_starts[path]
+
+    def read_episode(self, episode: int) -> EpisodeData:
+        """All of an episode's rows (images encoded), read group by group in order."""
+        row = self.episodes[episode]
+        path = self._data_file(row)
+        start, stop = row['dataset_from_index'], row['dataset_to_index']
+        cams = [CAMERA_PREFIX + c for c in self.camera_names]
+        file = pq.ParquetFile(path)
+        images: dict[str, list[bytes]] = {c: [] for c in self.camera_names}
+        state, action = [], []
+        for g, (first, rows) in enumerate(self._row_groups(path)):
+            if first + rows <= start or first >= stop:
+                continue
+            table = file.read_row_group(g, columns=[*cams, 'observation.state', 'action'])
+            lo, hi = max(start - first, 0), min(stop - first, rows)
+            table = table.slice(lo, hi - lo)
+            for c in self.camera_names:
+                images[c] += [v['bytes'] for v in table[CAMERA_PREFIX + c].to_pylist()]
+            state.append(np.asarray(table['observation.state'].to_pylist(), np.float32))
+            action.append(np.asarray(table['action'].to_pylist(), np.float32))
+        data = EpisodeData(images=images, state=np.concatenate(state),
+                           action=np.concatenate(action), task=row['tasks'][0])
+        if data.length != row['length']:
+            raise DatasetError(f'{path}: episode {episode} has {data.length} rows, its '
+                               f'metadata says {row["length"]}')
+        return data
 
     def frames(self, episode: int, decode: bool = True,
                columns: list[str] | None = None) -> Iterator[Frame]:

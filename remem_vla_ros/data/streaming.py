@@ -1,0 +1,186 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Slot-based streaming (paper section 3.3): B slots, each walking one episode frame by frame.
+
+Every step takes the next frame of every slot. When a slot's episode ends, the slot takes the
+next episode from a shuffled queue and its ``reset`` flag is set for that first frame, so the
+trainer hard-resets exactly that slot's memory. No padding, no truncation: episodes of any
+length are consumed whole, once per pass. The queue of a pass is a seeded shuffle of all
+training episodes, dealt round-robin to ranks, so ranks see disjoint episodes.
+
+The action target at frame t is the chunk actions[t : t + K]; past the episode's end it is
+padded with the last action (the robot holding still) and ``action_mask`` is False there, so
+those steps add nothing to the loss.
+
+Frames are decoded ahead by a thread pool (OpenCV releases the GIL): while the model trains on
+step n, the next ``prefetch_frames`` frames of every slot are being decoded.
+"""
+from __future__ import annotations
+
+import random
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from remem_vla_ros.data.dataset import EpisodeData, LeRobotDataset
+from remem_vla_ros.data.image_codec import decode_bytes
+
+
+class StreamError(ValueError):
+    """The streamer cannot serve this dataset split as configured."""
+
+
+@dataclass(frozen=True)
+class StreamConfig:
+    slots: int                       # B on this rank
+    chunk_size: int                  # K
+    pop_camera: str | None = None    # camera of the past-observation target (None: no target)
+    pop_target: str = 'first'        # 'first' frame of the episode, or 'past:M' = frame t - M
+    seed: int = 0
+    rank: int = 0
+    world_size: int = 1
+    prefetch_workers: int = 2
+    prefetch_frames: int = 4
+
+
+@dataclass
+class _Slot:
+    episode: int = -1
+    frame: int = 0
+    data: EpisodeData | None = None
+    pending: dict[int, Future] | None = None
+    pop_first: Future | None = None
+
+
+class SlotStreamer:
+    """Batches of one frame per slot, in episode order per slot."""
+
+    def __init__(self, dataset: LeRobotDataset, episodes: list[int], config: StreamConfig
+                 ) -> None:
+        self.dataset = dataset
+        self.episodes = sorted(episodes)
+        self.config = config
+        per_rank = len(self.episodes) // config.world_size
+        if per_rank < config.slots:
+            raise StreamError(f'{len(self.episodes)} training episodes give {per_rank} per '
+                              f'rank, fewer than the {config.slots} slots per rank: lower '
+                              f'batch_size or add episodes')
+        self.cameras = dataset.camera_names
+        self.pass_index = 0
+        self.position = 0
+        self.queue = self._queue(0)
+        self.slots = [_Slot() for _ in range(config.slots)]
+        self.pool = ThreadPoolExecutor(max_workers=config.prefetch_workers,
+                                       thread_name_prefix='slot-decode')
+        self.started = False
+
+    def _queue(self, pass_index: int) -> list[int]:
+        """This rank's share of pass ``pass_index``: the same shuffle on every rank, dealt
+        round-robin, cut to a length every rank has (so ranks step in lockstep)."""
+        order = list(self.episodes)
+        random.Random(self.config.seed * 1_000_003 + pass_index).shuffle(order)
+        per_rank = len(order) // self.config.world_size
+        return order[self.config.rank::self.config.world_size][:per_rank]
+
+    def _next_episode(self) -> int:
+        if self.position == len(self.queue):
+            self.pass_index += 1
+            self.position = 0
+            self.queue = self._queue(self.pass_index)
+        episode = self.queue[self.position]
+        self.position += 1
+        return episode
+
+    def _decode(self, data: EpisodeData, t: int) -> np.ndarray:
+        return np.stack([decode_bytes(data.images[c][t]) for c in self.cameras])  # (V, H, W, 3)
+
+    def _load(self, slot: _Slot, episode: int, frame: int) -> None:
+        slot.episode, slot.frame = episode, frame
+        slot.data = self.dataset.read_episode(episode)
+        slot.pending = {}
+        camera = self.config.pop_camera
+        if camera is not None and self.config.pop_target == 'first':
+            slot.pop_first = self.pool.submit(
+                lambda d=slot.data: decode_bytes(d.images[camera][0]))
+
+    def _ensure_ahead(self, slot: _Slot) -> None:
+        end = min(slot.frame + self.config.prefetch_frames, slot.data.length)
+        for t in range(slot.frame, end):
+            if t not in slot.pending:
+                slot.pending[t] = self.pool.submit(self._decode, slot.data, t)
+
+    def _pop_target(self, slot: _Slot) -> np.ndarray | None:
+        camera = self.config.pop_camera
+        if camera is None:
+            return None
+        if self.config.pop_target == 'first':
+            return slot.pop_first.result()
+        past = max(slot.frame - int(self.config.pop_target.split(':')[1]), 0)
+        return decode_bytes(slot.data.images[camera][past])
+
+    def next_batch(self) -> dict[str, Any]:
+        """One frame of every slot.
+
+        :return: ``images`` (B, V, H, W, 3) uint8, ``instructions``, ``actions`` (B, K, A),
+            ``action_mask`` (B, K) bool, ``state`` (B, S), ``pop_target`` (B, H, W, 3) or None,
+            ``reset`` (B,) bool (first frame of a new episode), ``episode`` and ``frame`` (B,),
+            ``data_wait_s`` (time spent waiting for decoded frames).
+        """
+        started = time.perf_counter()
+        K = self.config.chunk_size
+        for slot in self.slots:
+            if slot.data is None:
+                self._load(slot, self._next_episode(), 0)
+            elif slot.frame >= slot.data.length:
+                self._load(slot, self._next_episode(), 0)
+            self._ensure_ahead(slot)
+        images, actions, masks, states, pops = [], [], [], [], []
+        for slot in self.slots:
+            images.append(slot.pending.pop(slot.frame).result())
+            T = slot.data.length
+            steps = np.minimum(np.arange(slot.frame, slot.frame + K), T - 1)
+            actions.append(slot.data.action[steps])
+            masks.append(np.arange(slot.frame, slot.frame + K) < T)
+            states.append(slot.data.state[slot.frame])
+            pops.append(self._pop_target(slot))
+        batch = {
+            'images': np.stack(images), 'instructions': [s.data.task for s in self.slots],
+            'actions': np.stack(actions), 'action_mask': np.stack(masks),
+            'state': np.stack(states),
+            'pop_target': None if pops[0] is None else np.stack(pops),
+            'reset': np.array([s.frame == 0 for s in self.slots]),
+            'episode': np.array([s.episode for s in self.slots]),
+            'frame': np.array([s.frame for s in self.slots]),
+        }
+        for slot in self.slots:
+            slot.frame += 1
+            if slot.frame < slot.data.length:
+                self._ensure_ahead(slot)     # decode on while the model trains on this batch
+        batch['data_wait_s'] = time.perf_counter() - started
+        return batch
+
+    # -- exact resume ----------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """Where every slot is (after the last batch served) and where the queue stands."""
+        return {'pass_index': self.pass_index, 'position': self.position,
+                'slots': [[s.episode, s.frame] for s in self.slots]}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if len(state['slots']) != len(self.slots):
+            raise StreamError(f'the saved stream has {len(state["slots"])} slots, this one '
+                              f'{len(self.slots)}: resume with the same batch_size and ranks')
+        self.pass_index = state['pass_index']
+        self.position = state['position']
+        self.queue = self._queue(self.pass_index)
+        for slot, (episode, frame) in zip(self.slots, state['slots']):
+            if episode < 0:
+                slot.data = None
+                continue
+            self._load(slot, episode, frame)
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)

@@ -1,0 +1,79 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Slot streaming invariants: episode boundaries, one pass = every episode once, targets."""
+import numpy as np
+import pytest
+
+from remem_vla_ros.data.dataset import LeRobotDataset
+from remem_vla_ros.data.streaming import SlotStreamer, StreamConfig, StreamError
+from fake_dataset import write_dataset
+
+LENGTHS = (12, 7, 9, 15, 5, 10)
+
+
+@pytest.fixture(scope='module')
+def dataset(tmp_path_factory):
+    return LeRobotDataset(write_dataset(tmp_path_factory.mktemp('ds'), LENGTHS))
+
+
+def stream(dataset, slots=3, **kw):
+    return SlotStreamer(dataset, list(range(len(LENGTHS))),
+                        StreamConfig(slots=slots, chunk_size=4, pop_camera='third_person', **kw))
+
+
+def test_slots_change_episode_only_at_a_boundary_and_every_episode_comes_once(dataset):
+    s = stream(dataset)
+    starts, previous = [], [None] * 3
+    for _ in range(sum(LENGTHS) // 3 + 6):
+        batch = s.next_batch()
+        for i in range(3):
+            e, f = int(batch['episode'][i]), int(batch['frame'][i])
+            if previous[i] is not None and e != previous[i][0]:
+                assert previous[i][1] == LENGTHS[previous[i][0]] - 1, 'left an episode early'
+            if previous[i] is None or e != previous[i][0]:
+                assert f == 0 and batch['reset'][i]
+                starts.append(e)
+            else:
+                assert f == previous[i][1] + 1 and not batch['reset'][i]
+            previous[i] = (e, f)
+    assert sorted(starts[:len(LENGTHS)]) == list(range(len(LENGTHS)))   # pass 0: each once
+    s.close()
+
+
+def test_action_chunks_are_padded_with_the_last_action_and_masked(dataset):
+    s = stream(dataset, slots=1)
+    data = dataset.read_episode(s.queue[0])
+    batches = [s.next_batch() for _ in range(data.length)]
+    last = batches[-1]
+    assert last['action_mask'][0].tolist() == [True, False, False, False]
+    assert np.all(last['actions'][0] == data.action[-1])
+    np.testing.assert_array_equal(batches[0]['actions'][0], data.action[:4])
+    # POP target: the episode's first frame of the configured camera, at every frame.
+    assert np.array_equal(batches[0]['pop_target'][0], batches[-1]['pop_target'][0])
+    assert np.array_equal(batches[0]['pop_target'][0], batches[0]['images'][0, 1])
+    s.close()
+
+
+def test_ranks_get_disjoint_episodes(dataset):
+    queues = [stream(dataset, slots=2, rank=r, world_size=2).queue for r in range(2)]
+    assert not set(queues[0]) & set(queues[1]) and len(queues[0]) == len(queues[1]) == 3
+
+
+def test_state_round_trip_continues_identically(dataset):
+    a = stream(dataset)
+    for _ in range(9):
+        a.next_batch()
+    saved = a.state_dict()
+    b = stream(dataset)
+    b.load_state_dict(saved)
+    for _ in range(12):
+        x, y = a.next_batch(), b.next_batch()
+        assert np.array_equal(x['images'], y['images']) and np.array_equal(x['episode'],
+                                                                          y['episode'])
+    a.close()
+    b.close()
+
+
+def test_too_few_episodes_for_the_slots(dataset):
+    with pytest.raises(StreamError, match='fewer than the 7 slots'):
+        stream(dataset, slots=7)

@@ -1,0 +1,148 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The trainer: loss falls, resets give fresh memory, exact resume, clear errors before step 1."""
+import json
+import os
+
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from remem_vla_ros.cli.train import main as train_main
+from remem_vla_ros.model.checkpoint import load_checkpoint
+from remem_vla_ros.training.config import TrainConfigError, load_train_config
+from remem_vla_ros.training.trainer import Trainer, TrainError
+from fake_dataset import write_dataset
+
+SMALL_MODEL = ['model.image_size=32', 'model.action_head.chunk_size=4',
+               'model.memory.chunk_interval=3', 'model.memory.num_queries=8',
+               'model.queries.num_action=4', 'model.queries.num_hindsight=4',
+               'model.action_head.sample_steps=4', 'model.image_head.image_size=16']
+
+
+@pytest.fixture(scope='module')
+def dataset(tmp_path_factory):
+    return write_dataset(tmp_path_factory.mktemp('ds'))
+
+
+def config(dataset, out, *extra):
+    return load_train_config('config/train/tiny.yaml', [
+        f'dataset={dataset}', f'out={out}', 'batch_size=3', 'steps=4', 'warmup_steps=0',
+        'progress=false', 'prefetch_workers=1', 'device=cpu', *SMALL_MODEL, *extra])
+
+
+def test_overrides_parse_and_typos_suggest():
+    c = load_train_config('config/train/tiny.yaml', ['steps=7', 'lr=1e-3', 'resume=true',
+                                                     'model.memory.levels=frame'])
+    assert (c.steps, c.lr, c.resume) == (7, 1e-3, True)
+    assert c.policy_config().memory.levels == 'frame'
+    with pytest.raises(TrainConfigError, match="did you mean 'steps'"):
+        load_train_config('config/train/tiny.yaml', ['stepz=3'])
+    with pytest.raises(TrainConfigError, match='memory.levels must be one of'):
+        load_train_config('config/train/tiny.yaml', ['model.memory.levels=all'])
+
+
+def test_the_loss_falls(dataset, tmp_path):
+    trainer = Trainer(config(dataset, tmp_path / 'run', 'steps=60', 'lr=2e-3', 'log_every=5',
+                             'checkpoint_every=1000'))
+    trainer.fit()
+    rows = [json.loads(line) for line in (tmp_path / 'run/metrics.jsonl').read_text().splitlines()]
+    losses = [r['loss'] for r in rows if 'loss' in r]
+    assert sum(losses[-3:]) / 3 < 0.7 * sum(losses[:3]) / 3, losses
+    assert {'data_wait_s', 'compute_s', 'frames_per_s', 'grad_norm', 'lr'} <= set(rows[0])
+    assert (tmp_path / 'run/curves.png').stat().st_size > 0
+    policy, info = load_checkpoint(tmp_path / 'run')      # out/ is a loadable checkpoint
+    assert info.fps == 10.0 and info.joint_names[0] == 'shoulder_pan_joint'
+
+
+def test_a_reset_slot_starts_from_a_fresh_memory(dataset, tmp_path):
+    trainer = Trainer(config(dataset, tmp_path / 'run'))
+    fresh = trainer.policy.initial_memory(1)
+    seen = []
+    original = trainer.policy.compute_loss
+
+    def spy(batch, memory):
+        seen.append(memory)
+        return original(batch, memory)
+
+    trainer.policy.compute_loss = spy
+    resets = []
+    for _ in range(16):
+        trainer.train_step()
+        resets.append(trainer.last_batch['reset'].copy())
+    for memory, reset in zip(seen, resets):
+        for slot in range(3):
+            is_fresh = all(torch.equal(getattr(memory, f)[slot], getattr(fresh, f)[0])
+                           for f in ('frame', 'chunk', 'chunk_capture'))
+            assert bool(memory.step[slot] == 0) == bool(reset[slot])
+            if reset[slot]:
+                assert is_fresh
+    assert sum(r.sum() for r in resets) > 3    # several episode boundaries were crossed
+
+
+def weights(path):
+    return load_file(str(path / 'model.safetensors'))
+
+
+def test_resume_is_exact(dataset, tmp_path):
+    Trainer(config(dataset, tmp_path / 'straight', 'checkpoint_every=100')).fit()
+    first = Trainer(config(dataset, tmp_path / 'resumed'))
+    first.train_step()
+    first.train_step()
+    first.save()                                  # as if killed right after step 2
+    first.stream.close()
+    Trainer(config(dataset, tmp_path / 'resumed', 'resume=true')).fit()
+    a, b = weights(tmp_path / 'straight'), weights(tmp_path / 'resumed')
+    assert a.keys() == b.keys()
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    # Resuming with another model config is refused before any step.
+    with pytest.raises(TrainError, match='model config differs'):
+        Trainer(config(dataset, tmp_path / 'resumed', 'resume=true',
+                       'model.memory.frame_beta=0.9'))
+
+
+def test_bad_inputs_fail_before_the_first_step(dataset, tmp_path):
+    with pytest.raises(TrainError, match='cameras'):
+        Trainer(config(dataset, tmp_path / 'a', "model.camera_names=['wrist', 'left']",
+                       "model.image_head.camera=wrist"))
+    with pytest.raises(TrainError, match='action has 7 dimensions, the model expects 8'):
+        Trainer(config(dataset, tmp_path / 'b', 'model.action_dim=8'))
+    missing = write_dataset(tmp_path / 'no_action', drop_feature='action')
+    with pytest.raises(TrainError, match="'action' is missing"):
+        Trainer(config(missing, tmp_path / 'c'))
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    with pytest.raises(TrainError, match='not a LeRobot dataset'):
+        Trainer(config(empty, tmp_path / 'd'))
+    blocker = tmp_path / 'file'
+    blocker.write_text('')
+    with pytest.raises(TrainError, match='not writable'):
+        Trainer(config(dataset, blocker / 'out'))
+    with pytest.raises(TrainError, match='fewer than the 3 slots'):
+        Trainer(config(dataset, tmp_path / 'e', 'val_episodes=4'))
+    assert not any((tmp_path / n).exists() for n in ('a', 'b', 'c', 'd', 'e')
+                   if (tmp_path / n / 'metrics.jsonl').exists())
+
+
+def test_validation_and_the_cli(dataset, tmp_path, capsys):
+    code = train_main(['--config', 'config/train/tiny.yaml', f'dataset={dataset}',
+                       f'out={tmp_path / "run"}', 'batch_size=3', 'steps=3', 'val_episodes=1',
+                       'val_every=3', 'val_max_frames=4', 'progress=false', 'device=cpu',
+                       *SMALL_MODEL])
+    assert code == 0
+    rows = [json.loads(x) for x in (tmp_path / 'run/metrics.jsonl').read_text().splitlines()]
+    val = [r for r in rows if 'val_joint_mae_rad' in r]
+    assert val and val[0]['val_frames'] == 4 and 0 <= val[0]['val_gripper_accuracy'] <= 1
+    assert train_main(['--config', 'config/train/tiny.yaml', 'dataset=/nonexistent',
+                       f'out={tmp_path / "x"}']) == 1
+    assert 'not a LeRobot dataset' in capsys.readouterr().err
+    assert os.path.isdir(tmp_path / 'run/checkpoints/step-0000003')
+
+
+@pytest.mark.parametrize('command', ['train', 'bag2dataset'])
+def test_remem_vla_passes_options_to_its_subcommands(command, capsys):
+    from remem_vla_ros.cli.main import main
+    with pytest.raises(SystemExit) as exit_:
+        main([command, '--help'])
+    assert exit_.value.code == 0 and f'remem-vla {command}' in capsys.readouterr().out
