@@ -58,6 +58,7 @@ TEST_REQUIRES = [
 # Every executable `ros2 run remem_vla_ros <exe>` finds; also a console script for pip installs.
 ROS_EXECUTABLES = {
     'mock_arm_node': 'remem_vla_ros.cli.executables:mock_arm_node',
+    'policy_node': 'remem_vla_ros.cli.executables:policy_node',
     'bag2dataset': 'remem_vla_ros.cli.bag2dataset:main',
     'train': 'remem_vla_ros.cli.train:main',
 }

@@ -22,3 +22,14 @@ def mock_arm_node(argv: list[str] | None = None) -> int:
         print(node.HELP)
         return 0
     return node.main(argv)
+
+
+def policy_node(argv: list[str] | None = None) -> int:
+    """ros2 run remem_vla_ros policy_node."""
+    argv = sys.argv if argv is None else argv
+    if _wants_help(argv[1:]):
+        from remem_vla_ros.ros.policy_node import HELP
+        print(HELP)
+        return 0
+    from remem_vla_ros.ros import policy_node as node
+    return node.main(argv)

@@ -24,6 +24,11 @@ def _bench_model(args: argparse.Namespace) -> int:
                train_steps=args.train_steps, camera_size=args.camera_size, pop=not args.no_pop)
 
 
+def _bench_policy_node(args: argparse.Namespace) -> int:
+    from remem_vla_ros.bench.policy_node_latency import run
+    return run(duration_s=args.duration, preset_name=args.preset)
+
+
 def _bench_bag2dataset(args: argparse.Namespace) -> int:
     from remem_vla_ros.bench.bag2dataset_throughput import run
     return run(duration_s=args.duration, width=args.width, height=args.height,
@@ -91,6 +96,14 @@ def build_parser() -> argparse.ArgumentParser:
     model.add_argument('--no-pop', action='store_true',
                        help='do not decode the POP image each tick (policy_node does not)')
     model.set_defaults(func=_bench_model)
+    node = bench_sub.add_parser(
+        'policy-node', help='policy_node tick latency split, node overhead and a soak',
+        description='Run mock_arm_node and policy_node (tiny checkpoint, random weights) fed '
+                    'by two 256x256 cameras at 30 Hz; after 10 s of warm-up read its '
+                    'diagnostics and RSS for DURATION s. Prints JSON. A soak is --duration 600.')
+    node.add_argument('--duration', type=float, default=60.0, help='seconds measured (60)')
+    node.add_argument('--preset', default='tiny', help='model preset (tiny)')
+    node.set_defaults(func=_bench_policy_node)
     throughput = bench_sub.add_parser(
         'bag2dataset', help='conversion speed against the raw read+decode bound, and RSS',
         description='Write synthetic bags (two 30 Hz cameras, 125 Hz joint states), time the '

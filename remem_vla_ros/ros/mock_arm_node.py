@@ -1,6 +1,6 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""mock_arm_node: a Pinocchio UR5 that a client drives like the UR scaled_joint_trajectory_controller.
+"""mock_arm_node: a Pinocchio UR5 driven like the UR scaled_joint_trajectory_controller.
 
 Interface (what the real UR driver offers on Jazzy, plus a gripper):
 - subscribes ``/scaled_joint_trajectory_controller/joint_trajectory`` (JointTrajectory, RELIABLE)
@@ -21,8 +21,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -32,6 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from remem_vla_ros.ros.conversions import (
     joint_state_msg, tool0_pose_msg, trajectory_command_from_msg)
+from remem_vla_ros.ros.node_main import run_node
 from remem_vla_ros.ros.parameters import (
     declare_parameters, ParameterError, parameters_help, ParameterSpec)
 from remem_vla_ros.sim.gripper import GripperCommandRejected, GripperConfig
@@ -134,7 +133,8 @@ class MockArmNode(Node):
                                       daemon=True)
         self._loop.start()
         self.get_logger().info(
-            f'mock UR5 ready at {values["control.rate_hz"]:g} Hz, URDF {self._arm.kinematics.urdf_path}')
+            f'mock UR5 ready at {values["control.rate_hz"]:g} Hz, '
+            f'URDF {self._arm.kinematics.urdf_path}')
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -223,18 +223,4 @@ def main(argv: list[str] | None = None) -> int:
     # A short GIL switch interval keeps the control thread on schedule at 500 Hz while the
     # executor thread runs Python callbacks.
     sys.setswitchinterval(0.0005)
-    rclpy.init(args=argv)
-    try:
-        node = MockArmNode()
-    except (ParameterError, KinematicsError, ValueError) as exc:
-        print(f'{NODE_NAME}: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(NODE_NAME, MockArmNode, (ParameterError, KinematicsError, ValueError), argv)

@@ -52,7 +52,8 @@ def _coefficients(a: Waypoint, b: Waypoint) -> np.ndarray:
         a0, a1 = a.accelerations, b.accelerations
         c[1] = v0
         c[2] = 0.5 * a0
-        c[3] = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * T - (3.0 * a0 - a1) * T**2) / (2 * T**3)
+        c[3] = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * T
+                - (3.0 * a0 - a1) * T**2) / (2 * T**3)
         c[4] = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * T + (3.0 * a0 - 2.0 * a1) * T**2) / (
             2 * T**4)
         c[5] = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5)

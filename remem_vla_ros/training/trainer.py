@@ -67,15 +67,17 @@ def check_dataset(dataset: LeRobotDataset, policy_config) -> None:
         raise TrainError(f'{dataset.root}: the dataset has no episodes')
     missing = [c for c in policy_config.camera_names if c not in dataset.camera_names]
     if missing:
-        raise TrainError(f'{dataset.root}: the model reads cameras {list(policy_config.camera_names)}'
-                         f' but the dataset has {list(dataset.camera_names)} (missing {missing});'
-                         f' set model.camera_names or convert with those camera names')
+        raise TrainError(f'{dataset.root}: the model reads cameras '
+                         f'{list(policy_config.camera_names)} but the dataset has '
+                         f'{list(dataset.camera_names)} (missing {missing}); set '
+                         f'model.camera_names or convert with those camera names')
     for key, want in (('action', policy_config.action_dim),
                       ('observation.state', policy_config.state_dim)):
         have = dataset.features[key]['shape'][0]
         if have != want:
+            field = 'action_dim' if key == 'action' else 'state_dim'
             raise TrainError(f'{dataset.root}: {key} has {have} dimensions, the model expects '
-                             f'{want}; set model.{"action_dim" if key == "action" else "state_dim"}')
+                             f'{want}; set model.{field}')
     for key in ('action', 'observation.state'):
         if key not in dataset.stats or 'min' not in dataset.stats[key]:
             raise TrainError(f'{dataset.root}: meta/stats.json has no min/max for {key}, '
@@ -216,9 +218,14 @@ class Trainer:
 
     def _info(self) -> CheckpointInfo:
         joints = self.joint_names or CheckpointInfo(self.policy_config).joint_names
+        shape = self.dataset.image_shape
         return CheckpointInfo(self.policy_config, fps=self.dataset.fps, joint_names=joints,
                               extra={'dataset': str(self.config.dataset), 'step': self.step,
-                                     'train_config': self.config.to_dict()})
+                                     'train_config': self.config.to_dict(),
+                                     'tasks': sorted({self.dataset.task(e) for e in
+                                                      range(self.dataset.num_episodes)}),
+                                     # policy_node crops + resizes live frames to this square
+                                     'image_size': shape[0] if shape else None})
 
     def save(self) -> Path:
         """A checkpoint at this step (model + training state), written by rank 0."""

@@ -1,6 +1,7 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""Memory invariants: the paper's equations per sample, boundaries, resets, no gradient across ticks."""
+"""Memory invariants: the paper's equations per sample, boundaries, resets, no cross-tick
+gradient."""
 import pytest
 import torch
 

@@ -15,7 +15,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from remem_vla_ros.ros.conversions import seconds_to_time, trajectory_msg_from_command
+from remem_vla_ros.ros.conversions import trajectory_msg_from_command
 from remem_vla_ros.ros.graph import call_service, wait_for_service, wait_for_subscribers
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES, UR5Kinematics

@@ -1,0 +1,156 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""One control tick of policy_node, without ROS: inputs -> gates -> model -> gates -> trajectory.
+
+    enabled? -- no --> hold (nothing published; a moving arm gets one braking trajectory)
+    inputs fresh? -- no --> hold, the model does not run: the episode clock pauses
+    model chunk (K, 7) --> finite? -- no --> hold, the tick's memory update is rolled back
+    first target near the commanded state? -- no --> reject the chunk, hold
+    clamp targets to the URDF limits (counted) --> ruckig from the last commanded state
+    --> trajectory (ends at rest) + gripper command (hysteresis, only on change)
+
+The model is injected (``infer``/``rollback``), so every gate is tested with fakes.
+"""
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from remem_vla_ros.control.gripper import GripperCommander
+from remem_vla_ros.control.safety import (SafetyConfig, clamp_to_limits, non_finite,
+                                          stale_inputs, start_deviation)
+from remem_vla_ros.control.smoothing import (JointMotion, SmoothingConfig, SmoothingError,
+                                             Trajectory, brake, smooth)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    fps: float = 10.0                 # the checkpoint's frame clock = the tick rate
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    smoothing: SmoothingConfig = field(default_factory=SmoothingConfig)
+    gripper_threshold: float = 0.5
+    gripper_hysteresis: float = 0.2
+
+
+@dataclass
+class TickInputs:
+    now: float                                  # s, a monotonic clock
+    images: dict[str, np.ndarray]               # camera -> RGB uint8, empty if none yet
+    ages_s: dict[str, float]                    # camera names and 'joint_states' -> age
+    joint_positions: np.ndarray | None          # (6,) measured
+    state: np.ndarray | None = None             # (7,) model input when it uses proprioception
+
+
+@dataclass
+class TickResult:
+    trajectory: Trajectory | None = None        # publish this (may be a braking one)
+    gripper: float | None = None                # publish this command
+    hold: str | None = None                     # why nothing new was executed
+    chunk: np.ndarray | None = None
+    pop: np.ndarray | None = None
+    forward_ms: float = 0.0
+    ddim_ms: float = 0.0
+    smoothing_ms: float = 0.0
+
+
+@dataclass
+class _Commanded:
+    trajectory: Trajectory
+    start: float
+
+
+class PolicyController:
+
+    def __init__(self, config: ControllerConfig, infer: Callable, rollback: Callable[[], None],
+                 clock: Callable[[], float] | None = None) -> None:
+        """:param clock: monotonic seconds, read after the model has run: the new trajectory
+            must start from where the arm is commanded when it is published, not where it was
+            when the tick began (the forward pass takes tens of ms, and at 1 rad/s a 50 ms
+            stale start asks the controller for a backward jump). None: use ``inputs.now``.
+        """
+        self.config = config
+        self.infer = infer
+        self.rollback = rollback
+        self.clock = clock
+        self.enabled = False
+        self.commanded: _Commanded | None = None
+        self.braking = False             # the commanded trajectory is a hold's brake
+        self.gripper = GripperCommander(config.gripper_threshold, config.gripper_hysteresis)
+        self.counters: Counter[str] = Counter()
+
+    def commanded_motion(self, now: float, measured: np.ndarray | None) -> JointMotion | None:
+        """Where the last published trajectory has the arm now (at rest at its end), or at
+        rest at the measured positions when nothing was published yet."""
+        if self.commanded is not None:
+            return self.commanded.trajectory.sample(now - self.commanded.start)
+        return None if measured is None else JointMotion.at_rest(measured)
+
+    def _moving(self, now: float) -> bool:
+        c = self.commanded
+        return c is not None and now - c.start < c.trajectory.duration
+
+    def hold(self, now: float, reason: str) -> TickResult:
+        """Stop executing; a moving arm gets one braking trajectory, a resting or already
+        braking one nothing."""
+        self.counters[f'hold.{reason.split(":")[0]}'] += 1
+        if not self._moving(now) or self.braking:
+            return TickResult(hold=reason)
+        trajectory = brake(self.commanded_motion(now, None), self.config.smoothing)
+        self.commanded = _Commanded(trajectory, now)
+        self.braking = True
+        return TickResult(trajectory=trajectory, hold=reason)
+
+    def tick(self, inputs: TickInputs, want_pop: bool = False) -> TickResult:
+        now = inputs.now
+        if not self.enabled:
+            return self.hold(now, 'disabled')
+        stale = stale_inputs(inputs.ages_s, self.config.safety)
+        if stale or inputs.joint_positions is None:
+            for name in stale:
+                self.counters[f'stale.{name}'] += 1
+            return self.hold(now, 'stale:' + ','.join(stale or ['joint_states']))
+        out = self.infer(inputs.images, inputs.state, want_pop)
+        chunk = out.chunk
+        result = TickResult(chunk=chunk, pop=out.pop, forward_ms=out.forward_ms,
+                            ddim_ms=out.ddim_ms)
+        if non_finite(chunk):
+            self.rollback()
+            held = self.hold(now, 'non_finite')
+            held.chunk = chunk
+            return held
+        if self.clock is not None:
+            now = self.clock()
+        start = self.commanded_motion(now, inputs.joint_positions)
+        targets, outside = clamp_to_limits(chunk[:, :6], self.config.safety)
+        self.counters['clamped'] += outside
+        deviation = start_deviation(targets[0], start.q)
+        if deviation > self.config.safety.max_start_deviation_rad:
+            self.counters['rejected_chunks'] += 1
+            held = self.hold(now, f'start_deviation:{deviation:.3f}rad')
+            held.chunk = chunk
+            return held
+        began = time.perf_counter()
+        # Action k is the state one frame after it (bag2dataset: action at t = state at t+1).
+        reference_t = np.concatenate([[0.0], (np.arange(len(targets)) + 1) / self.config.fps])
+        reference_q = np.concatenate([start.q[None], targets])
+        try:
+            trajectory = smooth(reference_t, reference_q, start, self.config.smoothing)
+        except SmoothingError:
+            held = self.hold(now, 'smoothing_failed')
+            held.chunk = chunk
+            return held
+        result.smoothing_ms = (time.perf_counter() - began) * 1e3
+        self.commanded = _Commanded(trajectory, now)
+        self.braking = False
+        result.trajectory = trajectory
+        result.gripper = self.gripper.update(float(chunk[0, 6])) if chunk.shape[1] > 6 else None
+        self.counters['executed'] += 1
+        return result
+
+    def reset(self) -> None:
+        """A new episode: the gripper's state is unknown again; the arm keeps its command."""
+        self.gripper.reset()

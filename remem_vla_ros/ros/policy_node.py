@@ -1,0 +1,517 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""policy_node: ReMem-VLA driving a UR5 (+ Robotiq gripper) in closed loop at the model's fps.
+
+Interface:
+- subscribes the cameras (sensor_msgs/Image or CompressedImage, sensor-data QoS), /joint_states,
+  and ``~/instruction`` (std_msgs/String: the instruction for the next episode);
+- publishes ``/scaled_joint_trajectory_controller/joint_trajectory`` (JointTrajectory, zero
+  stamp, all six joints, ends at rest), the gripper command (Float64MultiArray, on change),
+  /diagnostics, ``~/action_chunk`` (the raw chunk, Float64MultiArray K x 7) and
+  ``~/past_frame_prediction`` (the POP image, computed only while someone subscribes);
+- serves ``~/reset_episode`` (std_srvs/Trigger) and ``~/enable`` (std_srvs/SetBool).
+
+A thread of its own drives the ticks at the checkpoint's fps on an absolute schedule, so joint
+states and services stay responsive in the executor while the model runs. All decisions are
+in control/controller.py; the model and its memory in inference/runner.py.
+"""
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import cv2
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CompressedImage, Image, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from remem_vla_ros.bag.images import ImageError, decode, square_resize
+from remem_vla_ros.control.controller import ControllerConfig, PolicyController, TickInputs
+from remem_vla_ros.control.safety import SafetyConfig
+from remem_vla_ros.control.smoothing import SmoothingConfig, Trajectory
+from remem_vla_ros.ros.conversions import seconds_to_duration
+from remem_vla_ros.ros.node_main import run_node
+from remem_vla_ros.ros.parameters import (
+    declare_parameters, ParameterError, parameters_help, ParameterSpec)
+
+NODE_NAME = 'policy_node'
+UR_JOINTS = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
+             'wrist_2_joint', 'wrist_3_joint')
+
+PARAMETERS = (
+    ParameterSpec('checkpoint', '', 'checkpoint directory (config.json + model.safetensors); '
+                  'required'),
+    ParameterSpec('instruction', '', 'instruction of the first episode (later ones: publish on '
+                  '~/instruction, then call ~/reset_episode); empty uses the checkpoint\'s task'),
+    ParameterSpec('cameras.names', ['wrist', 'third_person'],
+                  'camera names, as the checkpoint names them'),
+    ParameterSpec('cameras.topics', ['/wrist_camera/color/image_raw',
+                                     '/third_person_camera/color/image_raw'],
+                  'one topic per camera name'),
+    ParameterSpec('cameras.transports', ['raw', 'raw'],
+                  'per camera: raw (sensor_msgs/Image) or compressed (CompressedImage)'),
+    ParameterSpec('joint_states_topic', '/joint_states', 'sensor_msgs/JointState topic'),
+    ParameterSpec('joint_prefix', '', 'prefix of the UR joint names (the driver\'s tf_prefix)'),
+    ParameterSpec('trajectory_topic', '/scaled_joint_trajectory_controller/joint_trajectory',
+                  'JointTrajectory command topic of the UR controller'),
+    ParameterSpec('gripper.command_topic', '/gripper_controller/commands',
+                  'gripper command topic (Float64MultiArray, 0 open, 1 closed)'),
+    ParameterSpec('gripper.joint_name', 'robotiq_85_left_knuckle_joint',
+                  'gripper joint in joint_states (the model\'s gripper state input)'),
+    ParameterSpec('gripper.closed_threshold_rad', 0.4,
+                  'gripper joint above this reads as closed (as bag2dataset\'s profile)',
+                  min_value=0.0, max_value=10.0),
+    ParameterSpec('gripper.command_threshold', 0.5, 'chunk gripper value above which to close',
+                  min_value=0.0, max_value=1.0),
+    ParameterSpec('gripper.command_hysteresis', 0.2, 'band around the threshold with no change',
+                  min_value=0.0, max_value=1.0),
+    ParameterSpec('rate_hz', 0.0, 'tick rate, Hz; 0 = the checkpoint\'s fps (its memory clock)',
+                  min_value=0.0, max_value=100.0),
+    ParameterSpec('allow_rate_mismatch', False, 'run at a rate_hz other than the checkpoint\'s '
+                  'fps (memory time then drifts from training time)'),
+    ParameterSpec('device', 'cpu', 'torch device, e.g. cpu or cuda'),
+    ParameterSpec('torch_threads', 1, 'torch intra-op threads on a CPU device',
+                  min_value=1, max_value=256),
+    ParameterSpec('ddim_steps', 0, 'DDIM steps per chunk; 0 = the checkpoint\'s',
+                  min_value=0, max_value=1000),
+    ParameterSpec('seed', 0, 'seed of the DDIM noise', min_value=0, max_value=2**31 - 1),
+    ParameterSpec('limits.max_velocity_rad_s', 1.0, 'joint velocity limit of the smoothing',
+                  min_value=0.01, max_value=3.14),
+    ParameterSpec('limits.max_acceleration_rad_s2', 2.0, 'joint acceleration limit',
+                  min_value=0.01, max_value=20.0),
+    ParameterSpec('limits.max_jerk_rad_s3', 20.0, 'joint jerk limit', min_value=0.1,
+                  max_value=1000.0),
+    ParameterSpec('limits.max_start_deviation_rad', 0.3,
+                  'reject a chunk whose first target is further than this from the command',
+                  min_value=0.001, max_value=6.3),
+    ParameterSpec('smoothing.rate_hz', 25.0, 'trajectory points per second (the controller '
+                  'interpolates between them; 50 tracks no better and costs twice the time)',
+                  min_value=5.0, max_value=500.0),
+    ParameterSpec('smoothing.lookahead_s', 0.1, 'ruckig tracks the chunk this far ahead',
+                  min_value=0.0, max_value=1.0),
+    ParameterSpec('smoothing.first_point_s', 0.1, 'first published point this far ahead: the '
+                  'controller bridges to it from its own command (absorbs delivery delay)',
+                  min_value=0.0, max_value=1.0),
+    ParameterSpec('staleness.camera_max_age_s', 0.2, 'hold when a camera frame is older',
+                  min_value=0.001, max_value=10.0),
+    ParameterSpec('staleness.joint_states_max_age_s', 0.1, 'hold when joint states are older',
+                  min_value=0.001, max_value=10.0),
+    ParameterSpec('auto_start', False, 'execute from the start (else hold until ~/enable true)'),
+    ParameterSpec('resume_episode', False, 'continue the episode saved by a previous run '
+                  '(memory and step), if it was saved for this checkpoint'),
+    ParameterSpec('persistence.path', '', 'where the episode is saved every tick; empty = '
+                  '~/.ros/remem_vla_ros/policy_node.memory'),
+    ParameterSpec('persistence.enabled', False, 'save the episode every tick'),
+    ParameterSpec('urdf_path', '', 'UR5 URDF for the joint limits; empty = example-robot-data'),
+    ParameterSpec('diagnostics.period_s', 1.0, '/diagnostics period, s', min_value=0.05,
+                  max_value=60.0),
+    ParameterSpec('overrun_warn_ticks', 10, 'warn after this many overruns in a row',
+                  min_value=1, max_value=10000),
+)
+
+HELP = f'''usage: ros2 run remem_vla_ros {NODE_NAME} --ros-args -p checkpoint:=DIR [-p N:=V]...
+
+Closed-loop ReMem-VLA control of a UR5: cameras + joint states in, smoothed joint trajectories
+and gripper commands out, at the checkpoint's fps, with per-episode memory.
+  ros2 service call /{NODE_NAME}/reset_episode std_srvs/srv/Trigger   # start an episode
+  ros2 service call /{NODE_NAME}/enable std_srvs/srv/SetBool "{{data: true}}"  # execute
+
+{parameters_help(NODE_NAME, PARAMETERS)}'''
+
+
+class StartupError(RuntimeError):
+    """The node cannot start with these parameters and this checkpoint."""
+
+
+def validate(values: dict[str, Any], info) -> float:
+    """Check the parameters against the checkpoint; :return: the tick rate."""
+    if not values['checkpoint']:
+        raise StartupError("parameter 'checkpoint' is required: -p checkpoint:=DIR")
+    names, topics = values['cameras.names'], values['cameras.topics']
+    transports = values['cameras.transports']
+    if not len(names) == len(topics) == len(transports):
+        raise StartupError(f'cameras.names, cameras.topics and cameras.transports need one '
+                           f'entry per camera, got {len(names)}, {len(topics)}, '
+                           f'{len(transports)}')
+    bad = [t for t in transports if t not in ('raw', 'compressed')]
+    if bad:
+        raise StartupError(f'cameras.transports must be raw or compressed, got {bad}')
+    if sorted(names) != sorted(info.camera_names):
+        raise StartupError(f'cameras.names {list(names)} do not match the checkpoint\'s cameras '
+                           f'{list(info.camera_names)}')
+    prefix = values['joint_prefix']
+    trained = tuple(n[len(prefix):] if prefix and n.startswith(prefix) else n
+                    for n in info.joint_names)
+    if trained != UR_JOINTS:
+        raise StartupError(f'the checkpoint was trained on joints {list(info.joint_names)}, not '
+                           f'the UR joints {list(UR_JOINTS)} in that order')
+    rate = values['rate_hz'] or info.fps
+    if abs(rate - info.fps) > 1e-6 and not values['allow_rate_mismatch']:
+        raise StartupError(f'rate_hz {rate:g} differs from the checkpoint\'s fps {info.fps:g}: '
+                           f'its memory advances once per frame at that rate; set '
+                           f'allow_rate_mismatch:=true to run anyway')
+    return rate
+
+
+def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_s: float
+                   ) -> JointTrajectory:
+    """The JTC's accepted form: zero stamp (start now), all joints, p/v/a, ends at rest.
+
+    Points before ``first_point_s`` are left out: a zero stamp starts the trajectory when the
+    controller receives it, and the controller bridges from its own command to the first point.
+    A bridge of a few ms would turn any delay in delivery (where the controller already is vs
+    where we assumed) into a velocity spike the controller rejects; over 0.1 s it is smooth.
+    """
+    msg = JointTrajectory(joint_names=list(joints))
+    keep = trajectory.t >= min(first_point_s, trajectory.t[-1])
+    for t, q, qd, qdd in zip(trajectory.t[keep], trajectory.q[keep], trajectory.qd[keep],
+                             trajectory.qdd[keep]):
+        msg.points.append(JointTrajectoryPoint(
+            positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
+            time_from_start=seconds_to_duration(float(t))))
+    return msg
+
+
+class _Latest:
+    """The newest message of a stream and when it arrived (monotonic)."""
+
+    def __init__(self) -> None:
+        self.value: Any = None
+        self.stamp = -math.inf
+        self.converted: tuple[Any, np.ndarray] | None = None   # (message, frame) cache
+
+    def set(self, value: Any) -> None:
+        self.value, self.stamp = value, time.monotonic()
+
+    def age(self, now: float) -> float:
+        return now - self.stamp
+
+
+class PolicyNode(Node):
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        values = declare_parameters(self, PARAMETERS)
+        if not values['checkpoint']:
+            raise StartupError("parameter 'checkpoint' is required: -p checkpoint:=DIR")
+        from remem_vla_ros.model.checkpoint import read_info
+        from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+        info = read_info(values['checkpoint'])
+        self.rate_hz = validate(values, info)
+        self.values = values
+        from remem_vla_ros.inference.runner import PolicyRunner
+        import torch
+        # On a CPU, intra-op threads that spin-wait starve the executor, the cameras and the
+        # arm driver sharing the cores (measured: ticks 100x slower with 2 threads on 2 cores).
+        torch.set_num_threads(values['torch_threads'])
+        self.runner = PolicyRunner(values['checkpoint'], values['device'], values['ddim_steps'],
+                                   values['seed'])
+        self.runner.reset(values['instruction'] or _default_task(info))
+        self.joints = tuple(values['joint_prefix'] + j for j in UR_JOINTS)
+        limits = UR5Kinematics(values['urdf_path'] or None).limits
+        self.controller = PolicyController(ControllerConfig(
+            fps=self.rate_hz,
+            safety=SafetyConfig(
+                camera_max_age_s=values['staleness.camera_max_age_s'],
+                joint_states_max_age_s=values['staleness.joint_states_max_age_s'],
+                max_start_deviation_rad=values['limits.max_start_deviation_rad'],
+                lower=tuple(limits.lower), upper=tuple(limits.upper)),
+            smoothing=SmoothingConfig(
+                rate_hz=values['smoothing.rate_hz'], lookahead_s=values['smoothing.lookahead_s'],
+                max_velocity=min(values['limits.max_velocity_rad_s'],
+                                 float(limits.velocity.min())),
+                max_acceleration=values['limits.max_acceleration_rad_s2'],
+                max_jerk=values['limits.max_jerk_rad_s3']),
+            gripper_threshold=values['gripper.command_threshold'],
+            gripper_hysteresis=values['gripper.command_hysteresis']),
+            self.runner.infer, self.runner.rollback, clock=time.monotonic)
+        self.controller.enabled = values['auto_start']
+        self.first_point_s = values['smoothing.first_point_s']
+        self.persistence = Path(values['persistence.path'] or os.path.expanduser(
+            '~/.ros/remem_vla_ros/policy_node.memory'))
+        if values['resume_episode']:
+            if self.runner.restore(self.persistence):
+                self.get_logger().info(f'resume_episode: continuing at step {self.runner.step}')
+            else:
+                self.get_logger().warn('resume_episode: no saved episode for this checkpoint '
+                                       f'at {self.persistence}, starting a new one')
+
+        self.lock = threading.Lock()        # runner + controller, across timer and services
+        self.cameras = {n: _Latest() for n in values['cameras.names']}
+        self.joint_state = _Latest()
+        self.pending_instruction: str | None = None
+        for name, topic, transport in zip(values['cameras.names'], values['cameras.topics'],
+                                          values['cameras.transports']):
+            kind = CompressedImage if transport == 'compressed' else Image
+            self.create_subscription(kind, topic, self._camera_callback(name),
+                                     qos_profile_sensor_data)
+        self.create_subscription(JointState, values['joint_states_topic'], self._on_joints, 10)
+        self.create_subscription(String, '~/instruction', self._on_instruction, 10)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.trajectory_pub = self.create_publisher(JointTrajectory, values['trajectory_topic'],
+                                                    reliable)
+        self.gripper_pub = self.create_publisher(Float64MultiArray,
+                                                 values['gripper.command_topic'], 10)
+        self.chunk_pub = self.create_publisher(Float64MultiArray, '~/action_chunk', 10)
+        self.pop_pub = self.create_publisher(Image, '~/past_frame_prediction', 10)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_service(Trigger, '~/reset_episode', self._on_reset)
+        self.create_service(SetBool, '~/enable', self._on_enable)
+        self.ticks = 0
+        self.overruns = 0
+        self.overruns_in_a_row = 0
+        self.latencies: deque[float] = deque(maxlen=200)
+        self.parts: deque[dict[str, float]] = deque(maxlen=200)
+        self.last_hold: str | None = 'disabled' if not self.controller.enabled else None
+        self._tick_times: deque[float] = deque(maxlen=50)
+        self.create_timer(values['diagnostics.period_s'], self._publish_diagnostics)
+        # The tick runs in a thread of its own on an absolute schedule (like a controller's
+        # update loop), not as an executor timer: rclpy's MultiThreadedExecutor busy-spins
+        # while a timer's callback group is occupied, and that spinning took the GIL from the
+        # model (measured: a 24 ms tick became 1.1 s).
+        self._stop = threading.Event()
+        self._loop = threading.Thread(target=self._tick_loop, name='policy_tick', daemon=True)
+        self._loop.start()
+        self.get_logger().info(
+            f'{NODE_NAME}: {values["checkpoint"]} ({info.config.backbone.identity}), '
+            f'{self.rate_hz:g} Hz, cameras {list(info.camera_names)}, '
+            f'{"executing" if self.controller.enabled else "holding until ~/enable"}')
+
+    # -- inputs --------------------------------------------------------------------------------
+
+    def _camera_callback(self, name: str):
+        # Only store: converting every frame at 30 Hz per camera would compete for the GIL
+        # with the model; the tick converts just the newest frame of each camera it uses.
+        return self.cameras[name].set
+
+    def _frames(self) -> tuple[dict[str, np.ndarray], float]:
+        """The newest frame of each camera as RGB, cropped and resized as bag2dataset did;
+        :return: frames, conversion time in ms."""
+        started = time.perf_counter()
+        frames = {}
+        for name, latest in self.cameras.items():
+            msg = latest.value
+            if msg is None:
+                continue
+            if latest.converted is None or latest.converted[0] is not msg:
+                kind = 'sensor_msgs/msg/CompressedImage' if isinstance(msg, CompressedImage) \
+                    else 'sensor_msgs/msg/Image'
+                try:
+                    bgr, _ = decode(msg, kind)
+                except ImageError as error:
+                    self.get_logger().error(f'camera {name}: {error}',
+                                            throttle_duration_sec=5.0)
+                    latest.stamp = -math.inf    # unusable: treated as stale
+                    continue
+                rgb = cv2.cvtColor(square_resize(bgr, self.runner.image_size),
+                                   cv2.COLOR_BGR2RGB)
+                latest.converted = (msg, rgb)
+            frames[name] = latest.converted[1]
+        return frames, (time.perf_counter() - started) * 1e3
+
+    def _on_joints(self, msg: JointState) -> None:
+        index = {n: i for i, n in enumerate(msg.name)}
+        if not all(j in index for j in self.joints) or len(msg.position) != len(msg.name):
+            return
+        q = np.array([msg.position[index[j]] for j in self.joints])
+        if not np.all(np.isfinite(q)):
+            # Never plan from a NaN: the stream goes stale and the arm holds.
+            self.get_logger().error('non-finite joint positions ignored',
+                                    throttle_duration_sec=5.0)
+            return
+        gripper_name = self.values['gripper.joint_name']
+        gripper = float(msg.position[index[gripper_name]] >
+                        self.values['gripper.closed_threshold_rad']) if gripper_name in index \
+            else 0.0
+        self.joint_state.set((q, gripper))
+
+    def _on_instruction(self, msg: String) -> None:
+        self.pending_instruction = msg.data
+        self.get_logger().info(f'instruction for the next episode: {msg.data!r}')
+
+    # -- the tick ------------------------------------------------------------------------------
+
+    def _tick_loop(self) -> None:
+        period = 1.0 / self.rate_hz
+        deadline = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                self._tick()
+            except Exception as error:  # a tick must never kill the loop silently
+                self.get_logger().error(f'tick failed, holding: {error!r}')
+                with self.lock:
+                    held = self.controller.hold(time.monotonic(), 'tick_failed')
+                if held.trajectory is not None:
+                    self._publish(held.trajectory)
+            deadline += period
+            delay = deadline - time.monotonic()
+            if delay > 0:
+                self._stop.wait(delay)
+            elif delay < -period:
+                deadline = time.monotonic()     # missed whole periods: do not burst
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        self._loop.join(timeout=5.0)
+        super().destroy_node()
+
+    def _tick(self) -> None:
+        started = time.monotonic()
+        self._tick_times.append(started)
+        images, conversion_ms = self._frames()
+        ages = {n: c.age(started) for n, c in self.cameras.items()}
+        ages['joint_states'] = self.joint_state.age(started)
+        joints = self.joint_state.value
+        want_pop = self.pop_pub.get_subscription_count() > 0
+        with self.lock:
+            step_before = self.runner.step
+            result = self.controller.tick(TickInputs(
+                now=started, images=images, ages_s=ages,
+                joint_positions=None if joints is None else joints[0],
+                state=None if joints is None else np.append(joints[0], joints[1])), want_pop)
+            # Saved whenever the memory advanced (a rejected chunk's observation counts too).
+            if self.runner.step != step_before and self.values['persistence.enabled']:
+                self.runner.snapshot(self.persistence)
+            step = self.runner.step
+        publish_started = time.monotonic()
+        if result.trajectory is not None:
+            self._publish(result.trajectory)
+        if result.gripper is not None:
+            self.gripper_pub.publish(Float64MultiArray(data=[result.gripper]))
+        if result.chunk is not None:
+            self.chunk_pub.publish(_chunk_msg(result.chunk))
+        if result.pop is not None:
+            self.pop_pub.publish(_image_msg(result.pop, self.get_clock().now().to_msg()))
+        if result.hold != self.last_hold:
+            if result.hold:
+                self.get_logger().warn(f'holding: {result.hold} (episode step {step})')
+            else:
+                self.get_logger().info(f'executing (episode step {step})')
+            self.last_hold = result.hold
+        elapsed = time.monotonic() - started
+        if result.hold is None:
+            self.latencies.append(elapsed)
+            self.parts.append({'conversion_ms': conversion_ms,
+                               'forward_ms': result.forward_ms - result.ddim_ms,
+                               'ddim_ms': result.ddim_ms, 'smoothing_ms': result.smoothing_ms,
+                               'publish_ms': (time.monotonic() - publish_started) * 1e3,
+                               'tick_ms': elapsed * 1e3})
+        self.ticks += 1
+        if elapsed > 1.0 / self.rate_hz:
+            self.overruns += 1
+            self.overruns_in_a_row += 1
+            if self.overruns_in_a_row == self.values['overrun_warn_ticks']:
+                self.get_logger().warn(
+                    f'{self.overruns_in_a_row} ticks in a row took longer than the '
+                    f'{1e3 / self.rate_hz:.0f} ms period: the episode clock runs slower than '
+                    f'the training frame clock, so memory time drifts')
+        else:
+            self.overruns_in_a_row = 0
+
+    def _publish(self, trajectory: Trajectory) -> None:
+        self.trajectory_pub.publish(trajectory_msg(trajectory, self.joints, self.first_point_s))
+
+    # -- services ------------------------------------------------------------------------------
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        with self.lock:
+            held = self.controller.hold(time.monotonic(), 'reset')
+            if held.trajectory is not None:
+                self._publish(held.trajectory)
+            self.runner.reset(self.pending_instruction)
+            self.pending_instruction = None
+            self.controller.reset()
+            if self.values['persistence.enabled']:
+                self.runner.snapshot(self.persistence)
+        response.success = True
+        response.message = f'new episode: {self.runner.instruction!r}'
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_enable(self, request: SetBool.Request, response: SetBool.Response
+                   ) -> SetBool.Response:
+        with self.lock:
+            self.controller.enabled = request.data
+            if not request.data:
+                held = self.controller.hold(time.monotonic(), 'disabled')
+                if held.trajectory is not None:
+                    self._publish(held.trajectory)
+        response.success = True
+        response.message = 'executing' if request.data else 'holding'
+        return response
+
+    # -- diagnostics ---------------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        counters = dict(self.controller.counters)
+        latencies = sorted(self.latencies)
+        times = list(self._tick_times)
+        rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and \
+            times[-1] > times[0] else 0.0
+
+        def percentile(q: float) -> float:
+            if not latencies:
+                return 0.0
+            return latencies[min(len(latencies) - 1, round(q * (len(latencies) - 1)))] * 1e3
+
+        values = {'tick_rate_hz': round(rate, 2), 'latency_ms_p50': round(percentile(0.5), 2),
+                  'latency_ms_p99': round(percentile(0.99), 2), 'overruns': self.overruns,
+                  'episode_step': self.runner.step, 'enabled': self.controller.enabled,
+                  'holding': self.last_hold or '', 'instruction': self.runner.instruction,
+                  'rejected_chunks': counters.get('rejected_chunks', 0),
+                  'clamped_targets': counters.get('clamped', 0),
+                  'executed_ticks': counters.get('executed', 0),
+                  **{k: v for k, v in counters.items() if k.startswith(('stale.', 'hold.'))}}
+        if self.parts:
+            for key in self.parts[0]:
+                values[f'{key}_mean'] = round(float(np.mean([p[key] for p in self.parts])), 3)
+        level = DiagnosticStatus.OK if not self.last_hold or self.last_hold == 'disabled' \
+            else DiagnosticStatus.WARN
+        status = DiagnosticStatus(name=f'{NODE_NAME}: policy', hardware_id='remem_vla',
+                                  level=level, message=self.last_hold or 'executing',
+                                  values=[KeyValue(key=k, value=str(v))
+                                          for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(array)
+
+
+def _default_task(info) -> str:
+    """The training task, when the checkpoint was trained on exactly one."""
+    tasks = info.extra.get('tasks', [])
+    return tasks[0] if len(tasks) == 1 else ''
+
+
+def _chunk_msg(chunk: np.ndarray) -> Float64MultiArray:
+    msg = Float64MultiArray(data=chunk.reshape(-1).tolist())
+    msg.layout.dim = [MultiArrayDimension(label='step', size=chunk.shape[0],
+                                          stride=chunk.size),
+                      MultiArrayDimension(label='action', size=chunk.shape[1],
+                                          stride=chunk.shape[1])]
+    return msg
+
+
+def _image_msg(rgb: np.ndarray, stamp) -> Image:
+    msg = Image(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8', is_bigendian=0,
+                step=rgb.shape[1] * 3, data=rgb.tobytes())
+    msg.header.stamp = stamp
+    return msg
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run until shutdown; a bad parameter or checkpoint exits 2 with one line naming it."""
+    from remem_vla_ros.model.checkpoint import CheckpointError
+    # The executor serves inputs, services and diagnostics; the tick has its own thread.
+    return run_node(NODE_NAME, PolicyNode, (ParameterError, StartupError, CheckpointError,
+                                             ValueError), argv)

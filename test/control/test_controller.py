@@ -1,0 +1,163 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""policy_node's tick without ROS: smoothing within limits and continuous, every safety gate."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from remem_vla_ros.control.controller import ControllerConfig, PolicyController, TickInputs
+from remem_vla_ros.control.gripper import GripperCommander
+from remem_vla_ros.control.smoothing import JointMotion, SmoothingConfig, brake, smooth
+
+HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+LIMITS = SmoothingConfig(max_velocity=1.0, max_acceleration=2.0, max_jerk=20.0)
+
+
+def check_limits(trajectory, config=LIMITS, start=None):
+    dt = np.diff(np.concatenate([[0.0], trajectory.t]))
+    assert np.all(dt > 0)                                    # strictly increasing times
+    assert np.abs(trajectory.qd).max() <= config.max_velocity + 1e-6
+    assert np.abs(trajectory.qdd).max() <= config.max_acceleration + 1e-6
+    # Velocities are consistent with positions (what the controller will interpolate).
+    q = np.concatenate([start.q[None], trajectory.q]) if start else trajectory.q
+    v = np.diff(q, axis=0) / dt[-len(q) + 1:, None]
+    assert np.abs(v).max() <= config.max_velocity + 1e-3
+    assert np.all(trajectory.qd[-1] == 0) and np.all(trajectory.qdd[-1] == 0)   # at rest
+
+
+def test_smoothing_tracks_the_chunk_within_limits_and_ends_at_rest():
+    t = np.arange(31) / 10.0
+    reference = HOME + 0.4 * np.sin(t)[:, None] * np.linspace(0.5, 1, 6)
+    start = JointMotion.at_rest(HOME)
+    trajectory = smooth(t, reference, start, LIMITS)
+    check_limits(trajectory, start=start)
+    np.testing.assert_allclose(trajectory.q[-1], reference[-1], atol=1e-6)
+    mid = trajectory.sample(1.5).q
+    assert np.abs(mid - reference[15]).max() < 0.06       # tracking error while moving
+
+
+def test_brake_stops_within_limits():
+    moving = JointMotion(HOME, np.full(6, 0.8), np.zeros(6))
+    trajectory = brake(moving, LIMITS)
+    check_limits(trajectory)
+    assert trajectory.duration < 1.5
+
+
+class FakeModel:
+    """Chunks that walk away from home; a test can poison the next one."""
+
+    def __init__(self):
+        self.calls = 0
+        self.rollbacks = 0
+        self.next = None
+
+    def infer(self, images, state, want_pop):
+        self.calls += 1
+        k = np.arange(30)[:, None] + self.calls
+        chunk = np.concatenate([HOME + 0.01 * k * np.ones(6), np.full((30, 1), 1.0)], 1)
+        if self.next is not None:
+            chunk, self.next = self.next(chunk), None
+        return SimpleNamespace(chunk=chunk, pop=None, forward_ms=1.0, ddim_ms=0.5)
+
+    def rollback(self):
+        self.rollbacks += 1
+
+
+def make(**safety):
+    from remem_vla_ros.control.safety import SafetyConfig
+    model = FakeModel()
+    controller = PolicyController(ControllerConfig(safety=SafetyConfig(**safety),
+                                                   smoothing=LIMITS), model.infer,
+                                  model.rollback)
+    controller.enabled = True
+    return controller, model
+
+
+def inputs(now, camera_age=0.01, joints=HOME):
+    return TickInputs(now=now, images={'wrist': None}, ages_s={'wrist': camera_age,
+                                                               'joint_states': 0.01},
+                      joint_positions=joints)
+
+
+def test_consecutive_ticks_are_continuous_and_within_limits():
+    controller, _ = make()
+    previous = None
+    for k in range(12):
+        now = k * 0.1
+        result = controller.tick(inputs(now))
+        assert result.hold is None and result.trajectory is not None
+        trajectory = result.trajectory
+        check_limits(trajectory, start=trajectory.start)
+        if previous is not None:
+            old, old_now = previous
+            # The new trajectory starts exactly where the old one had the arm at the switch,
+            # velocity and acceleration included, and its first point is one step away.
+            expected = old.sample(now - old_now)
+            np.testing.assert_allclose(trajectory.start.q, expected.q, atol=1e-12)
+            np.testing.assert_allclose(trajectory.start.qd, expected.qd, atol=1e-12)
+            step = np.abs(trajectory.q[0] - expected.q).max()
+            assert step <= LIMITS.max_velocity / LIMITS.rate_hz + 1e-6
+        previous = (trajectory, now)
+
+
+def test_disabled_publishes_nothing():
+    controller, model = make()
+    controller.enabled = False
+    result = controller.tick(inputs(0.0))
+    assert result.trajectory is None and result.hold == 'disabled' and model.calls == 0
+
+
+def test_stale_camera_holds_without_running_the_model():
+    controller, model = make()
+    controller.tick(inputs(0.0))
+    calls = model.calls
+    result = controller.tick(inputs(0.1, camera_age=5.0))
+    assert result.hold.startswith('stale:wrist') and model.calls == calls
+    assert result.trajectory is not None          # moving: one braking trajectory
+    assert np.all(result.trajectory.qd[-1] == 0)
+    assert controller.tick(inputs(0.2, camera_age=5.0)).trajectory is None   # only one
+    again = controller.tick(inputs(3.0, camera_age=float('inf')))
+    assert again.trajectory is None               # at rest: nothing more
+    assert controller.counters['stale.wrist'] == 3
+
+
+def test_non_finite_output_holds_and_rolls_back_memory():
+    controller, model = make()
+    model.next = lambda chunk: np.where(np.arange(7) == 2, np.nan, chunk)
+    result = controller.tick(inputs(0.0))
+    assert result.hold == 'non_finite' and result.trajectory is None
+    assert model.rollbacks == 1
+
+
+def test_a_far_first_target_is_rejected():
+    controller, model = make(max_start_deviation_rad=0.3)
+    model.next = lambda chunk: chunk + np.array([0.5, 0, 0, 0, 0, 0, 0])
+    result = controller.tick(inputs(0.0))
+    assert result.hold.startswith('start_deviation') and result.trajectory is None
+    assert controller.counters['rejected_chunks'] == 1
+
+
+def test_out_of_limit_targets_are_clamped_and_counted():
+    controller, model = make(upper=tuple(HOME + 0.05), max_start_deviation_rad=1.0)
+    result = controller.tick(inputs(0.0))
+    assert result.trajectory.q.max(0).max() <= (HOME + 0.05).max() + 1e-9
+    assert np.all(result.trajectory.q <= HOME + 0.05 + 1e-9)
+    assert controller.counters['clamped'] > 0
+
+
+def test_gripper_command_only_on_change_with_hysteresis():
+    g = GripperCommander(0.5, 0.2)
+    assert [g.update(v) for v in (0.9, 0.8, 0.45, 0.39, 0.5, 0.61)] == [1.0, None, None, 0.0,
+                                                                       None, 1.0]
+
+
+@pytest.mark.parametrize('reason', ['stale', 'disabled'])
+def test_holding_never_commands_a_jump(reason):
+    controller, _ = make()
+    controller.tick(inputs(0.0))
+    if reason == 'disabled':
+        controller.enabled = False
+    result = controller.tick(inputs(0.05, camera_age=9.0 if reason == 'stale' else 0.0))
+    # The braking trajectory starts from the motion the arm was commanded at that moment.
+    assert np.abs(result.trajectory.q[0] - result.trajectory.start.q).max() < 0.05

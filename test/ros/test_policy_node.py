@@ -1,0 +1,227 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""policy_node in closed loop through real processes: policy_node + mock_arm_node + cameras
+published by the test, with a tiny checkpoint built here through the model API."""
+
+import numpy as np
+import pytest
+import torch
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
+from remem_vla_ros.model.config import preset
+from remem_vla_ros.model.policy import ReMemVLA
+from remem_vla_ros.ros.graph import call_service, wait_for_service
+from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
+
+HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+CAMERAS = ('/wrist_camera/color/image_raw', '/third_person_camera/color/image_raw')
+MAX_VELOCITY, MAX_ACCELERATION = 1.0, 2.0
+
+
+def build_checkpoint(path, offset_low, offset_high):
+    """Random tiny weights; normalisation puts every chunk target in HOME + [low, high]."""
+    torch.manual_seed(0)
+    config = preset('tiny').replace(**{'image_size': 32, 'action_head.sample_steps': 4,
+                                       'image_head.image_size': 16})
+    policy = ReMemVLA(config)
+    low = [*(HOME + offset_low), 0.0]
+    high = [*(HOME + offset_high), 1.0]
+    policy.set_normalization({'min': low, 'max': high}, {'min': low, 'max': high})
+    save_checkpoint(policy, path, CheckpointInfo(config, fps=10.0, joint_names=UR_JOINT_NAMES,
+                                                 extra={'tasks': ['follow'], 'image_size': 64}))
+    return path
+
+
+@pytest.fixture(scope='module')
+def checkpoint(tmp_path_factory):
+    return build_checkpoint(tmp_path_factory.mktemp('ckpt') / 'tiny', 0.05, 0.1)
+
+
+class Rig:
+    """The test's side of the loop: cameras out; trajectories, arm, diagnostics in."""
+
+    def __init__(self, ros):
+        self.ros = ros
+        node = ros.node
+        self.publishing = True
+        self.cameras = [node.create_publisher(Image, t, 10) for t in CAMERAS]
+        image = np.zeros((64, 64, 3), np.uint8)
+        image[:, 20:30] = 200
+        self.image = image
+        node.create_timer(0.05, self._publish_cameras)
+        self.trajectories = []
+        node.create_subscription(JointTrajectory,
+                                 '/scaled_joint_trajectory_controller/joint_trajectory',
+                                 self.trajectories.append, 100)
+        self.chunks = []
+        node.create_subscription(Float64MultiArray, '/policy_node/action_chunk',
+                                 lambda m: self.chunks.append(np.array(m.data).reshape(-1, 7)),
+                                 100)
+        self.states = []
+        node.create_subscription(JointState, '/joint_states',
+                                 lambda m: self.states.append(np.array(m.position[:6])), 100)
+        self.diag = {}
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
+        self.reset = node.create_client(Trigger, '/policy_node/reset_episode')
+        self.enable = node.create_client(SetBool, '/policy_node/enable')
+
+    def _publish_cameras(self):
+        if not self.publishing:
+            return
+        for publisher in self.cameras:
+            msg = Image(height=64, width=64, encoding='rgb8', step=64 * 3,
+                        data=self.image.tobytes())
+            msg.header.stamp = self.ros.node.get_clock().now().to_msg()
+            publisher.publish(msg)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            self.diag[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def policy(self, key, default=None):
+        return self.diag.get('policy_node: policy', {}).get(key, default)
+
+    def arm_stats(self, key):
+        return int(self.diag.get('mock_arm_node: trajectory controller', {}).get(key, -1))
+
+    def wait(self, condition, what, timeout_s=30.0):
+        self.ros.spin_until(condition, timeout_s, what)
+
+
+def start(launch, checkpoint, *params):
+    launch('mock_arm_node', '--ros-args', '-p', 'diagnostics.period_s:=0.2')
+    args = ['--ros-args', '-p', f'checkpoint:={checkpoint}', '-p', 'diagnostics.period_s:=0.2',
+            '-p', f'limits.max_velocity_rad_s:={MAX_VELOCITY}',
+            '-p', f'limits.max_acceleration_rad_s2:={MAX_ACCELERATION}']
+    for p in params:
+        args += ['-p', p]
+    return launch('policy_node', *args)
+
+
+def check_trajectory(msg):
+    assert msg.joint_names == list(UR_JOINT_NAMES)
+    assert msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0
+    t = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    assert t[0] > 0 and np.all(np.diff(t) > 0)
+    qd = np.array([p.velocities for p in msg.points])
+    qdd = np.array([p.accelerations for p in msg.points])
+    assert qd.shape[1] == 6 and qdd.shape[1] == 6
+    assert np.abs(qd).max() <= MAX_VELOCITY + 1e-6
+    assert np.abs(qdd).max() <= MAX_ACCELERATION + 1e-6
+    assert np.all(qd[-1] == 0) and np.all(qdd[-1] == 0)
+
+
+def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
+    rig = Rig(ros)
+    start(launch, checkpoint, 'auto_start:=true')
+    rig.wait(lambda: len(rig.trajectories) >= 15, '15 trajectories from policy_node', 60)
+    for msg in rig.trajectories:
+        check_trajectory(msg)
+    # The mock arm (the UR controller's rules) accepted them all, and the arm went where the
+    # chunks point: HOME + [0.05, 0.1] on every joint.
+    rig.wait(lambda: rig.arm_stats('accepted') >= 10, 'the arm accepting trajectories')
+    assert rig.arm_stats('rejected_total') == 0
+    rig.wait(lambda: rig.states and np.all(rig.states[-1] - HOME > 0.03),
+             'the arm moving along the chunks')
+    # Tracking with jerk limits (and braking on a hold) overshoots a little, never far.
+    assert np.all(rig.states[-1] - HOME < 0.2)
+
+    # Reset: a fresh memory. The step restarts, and with the same images and the reseeded
+    # noise the first chunk equals the first chunk of the first episode.
+    rig.wait(lambda: int(rig.policy('episode_step', 0)) >= 5, 'episode step 5')
+    wait_for_service(ros.executor, rig.reset)
+    assert rig.policy('instruction') == 'follow'            # the checkpoint's only task
+    first_chunk = rig.chunks[0]
+    count = len(rig.chunks)
+    instruction = ros.node.create_publisher(String, '/policy_node/instruction', 10)
+    instruction.publish(String(data='follow'))   # the next episode's (same: same chunks)
+    assert call_service(ros.executor, rig.reset, Trigger.Request()).success
+    # A tick that finished just before the reset may still be in flight: look at the next 3.
+    rig.wait(lambda: len(rig.chunks) >= count + 3, 'chunks after the reset')
+    assert any(np.allclose(c, first_chunk, atol=1e-6) for c in rig.chunks[count:count + 3])
+    assert not np.allclose(rig.chunks[count - 1], first_chunk, atol=1e-6)
+    rig.wait(lambda: int(rig.policy('episode_step', 99)) < 5, 'the step restarting')
+
+    # Stale cameras: hold, no forward (the step stops), nothing but one braking trajectory.
+    rig.publishing = False
+    rig.wait(lambda: rig.policy('holding', '').startswith('stale'), 'holding on stale cameras')
+    ros.spin_for(0.5)       # let the braking trajectory and a late diagnostics message land
+    step = rig.policy('episode_step')
+    count = len(rig.trajectories)
+    ros.spin_for(1.0)
+    assert rig.policy('episode_step') == step and len(rig.trajectories) == count
+    assert int(rig.policy('stale.wrist', 0)) > 0
+    rig.publishing = True
+    rig.wait(lambda: rig.policy('holding') == '', 'executing again when cameras return')
+
+    # Disabled: nothing is published.
+    assert call_service(ros.executor, rig.enable, SetBool.Request(data=False)).success
+    rig.wait(lambda: rig.policy('holding') == 'disabled', 'holding when disabled')
+    ros.spin_for(0.5)
+    count = len(rig.trajectories)
+    ros.spin_for(1.0)
+    assert len(rig.trajectories) == count
+
+
+def test_killed_mid_motion_the_arm_stops_by_itself(ros, launch, checkpoint):
+    rig = Rig(ros)
+    node = start(launch, checkpoint, 'auto_start:=true')
+    rig.wait(lambda: len(rig.trajectories) >= 5, 'trajectories', 60)
+    rig.wait(lambda: len(rig.states) > 2 and np.abs(rig.states[-1] - rig.states[-2]).max()
+             > 1e-5, 'the arm moving')
+    node.kill()
+    # Every trajectory ends at rest: the last one finishes, then the arm is still.
+    rig.wait(lambda: len(rig.states) > 20 and np.abs(rig.states[-1] - rig.states[-20]).max()
+             < 1e-9, 'the arm at rest after the node died', 8.0)
+
+
+def test_a_restarted_node_resumes_its_episode(ros, launch, checkpoint, tmp_path):
+    rig = Rig(ros)
+    memory = tmp_path / 'episode.memory'
+    node = start(launch, checkpoint, 'auto_start:=true', 'persistence.enabled:=true',
+                 f'persistence.path:={memory}')
+    rig.wait(lambda: int(rig.policy('episode_step', 0)) >= 8, 'episode step 8', 60)
+    node.kill()
+    rig.diag.clear()
+    launch('policy_node', '--ros-args', '-p', f'checkpoint:={checkpoint}', '-p',
+           'auto_start:=true', '-p', 'persistence.enabled:=true', '-p',
+           f'persistence.path:={memory}', '-p', 'resume_episode:=true', '-p',
+           'diagnostics.period_s:=0.2')
+    rig.wait(lambda: rig.policy('episode_step') is not None, 'diagnostics of the new node', 60)
+    # The tick in flight when the node was killed may be lost, never more.
+    assert int(rig.policy('episode_step')) >= 7
+
+
+def test_a_far_chunk_is_rejected_and_nothing_moves(ros, launch, tmp_path):
+    far = build_checkpoint(tmp_path / 'far', 0.8, 0.9)        # 0.8 rad from where the arm is
+    rig = Rig(ros)
+    start(launch, far, 'auto_start:=true')
+    rig.wait(lambda: int(rig.policy('rejected_chunks', 0)) >= 3, 'rejected chunks', 60)
+    assert rig.policy('holding').startswith('start_deviation')
+    assert not rig.trajectories
+
+
+def test_a_checkpoint_for_other_joints_is_refused(launch, tmp_path):
+    torch.manual_seed(0)
+    config = preset('tiny').replace(image_size=32)
+    path = save_checkpoint(ReMemVLA(config), tmp_path / 'franka', CheckpointInfo(
+        config, joint_names=tuple(f'panda_joint{i}' for i in range(1, 7))))
+    process = launch('policy_node', '--ros-args', '-p', f'checkpoint:={path}')
+    assert process.process.wait(timeout=60) == 2
+    assert 'trained on joints' in process.log()
+
+
+@pytest.mark.parametrize('param,message', [
+    ("cameras.names:=['left', 'right']", 'do not match the checkpoint'),
+    ('rate_hz:=30.0', "differs from the checkpoint's fps"),
+    ('checkpoint:=/nonexistent', 'not a checkpoint'),
+])
+def test_startup_validation_exits_with_one_message(launch, checkpoint, param, message):
+    process = launch('policy_node', '--ros-args', '-p', f'checkpoint:={checkpoint}', '-p', param)
+    assert process.process.wait(timeout=60) == 2
+    assert message in process.log()
