@@ -119,3 +119,49 @@ class UR5Kinematics:
         tool = base.actInv(self._data.oMf[self._tool])
         quat = pinocchio.Quaternion(tool.rotation).coeffs()  # x, y, z, w
         return np.array(tool.translation), np.array(quat)
+
+    def _configuration(self, positions: np.ndarray) -> np.ndarray:
+        q = np.zeros(self._model.nq)
+        q[self._q_index] = positions
+        return q
+
+    def tool0_transform(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """tool0 in base_link as (rotation (3, 3), position (3,)); base_link is the world."""
+        pinocchio.framesForwardKinematics(self._model, self._data, self._configuration(positions))
+        tool = self._data.oMf[self._tool]
+        return np.array(tool.rotation), np.array(tool.translation)
+
+    def link_points(self, positions: np.ndarray) -> np.ndarray:
+        """Origins of base, shoulder, upper arm, forearm, wrists and tool0 (8, 3): the polyline
+        a renderer draws the arm with."""
+        pinocchio.framesForwardKinematics(self._model, self._data, self._configuration(positions))
+        names = ('base_link', 'shoulder_link', 'upper_arm_link', 'forearm_link', 'wrist_1_link',
+                 'wrist_2_link', 'wrist_3_link', 'tool0')
+        return np.array([self._data.oMf[self._model.getFrameId(n)].translation for n in names])
+
+    def inverse(self, position: np.ndarray, rotation: np.ndarray, seed: np.ndarray,
+                iterations: int = 200, tolerance: float = 1e-5) -> np.ndarray:
+        """Joint positions putting tool0 at ``position`` with ``rotation`` (damped least
+        squares from ``seed``, the previous configuration, so motion stays on one branch).
+
+        :raises KinematicsError: if it does not converge (an unreachable target).
+        """
+        q = self._configuration(seed)
+        target = pinocchio.SE3(np.asarray(rotation), np.asarray(position))
+        for _ in range(iterations):
+            pinocchio.framesForwardKinematics(self._model, self._data, q)
+            current = self._data.oMf[self._tool]
+            error = np.concatenate([target.translation - current.translation,
+                                    pinocchio.log3(target.rotation @ current.rotation.T)])
+            if np.linalg.norm(error) < tolerance:
+                out = q[self._q_index]
+                if np.any(out < self.limits.lower) or np.any(out > self.limits.upper):
+                    raise KinematicsError(f'IK solution for {position} is outside the limits')
+                return out
+            jacobian = pinocchio.computeFrameJacobian(self._model, self._data, q, self._tool,
+                                                      pinocchio.LOCAL_WORLD_ALIGNED)
+            damping = 1e-4
+            step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping * np.eye(6),
+                                                error)
+            q = q + step
+        raise KinematicsError(f'IK did not converge to {np.round(position, 3)}')
