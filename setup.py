@@ -59,6 +59,7 @@ TEST_REQUIRES = [
 ROS_EXECUTABLES = {
     'mock_arm_node': 'remem_vla_ros.cli.executables:mock_arm_node',
     'policy_node': 'remem_vla_ros.cli.executables:policy_node',
+    'sim_scene_node': 'remem_vla_ros.cli.executables:sim_scene_node',
     'bag2dataset': 'remem_vla_ros.cli.bag2dataset:main',
     'train': 'remem_vla_ros.cli.train:main',
 }

@@ -9,9 +9,10 @@ import sys
 
 
 def _tables() -> dict[str, str]:
-    from remem_vla_ros.ros import mock_arm_node, policy_node
+    from remem_vla_ros.ros import mock_arm_node, policy_node, sim_scene_node
     from remem_vla_ros.ros.parameters import parameters_markdown
-    return {m.NODE_NAME: parameters_markdown(m.PARAMETERS) for m in (mock_arm_node, policy_node)}
+    return {m.NODE_NAME: parameters_markdown(m.PARAMETERS)
+            for m in (mock_arm_node, policy_node, sim_scene_node)}
 
 
 def render(text: str) -> str:

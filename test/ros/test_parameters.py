@@ -9,11 +9,11 @@ from rclpy.parameter import Parameter
 import yaml
 
 from remem_vla_ros.cli.docs import readme_is_current
-from remem_vla_ros.ros import mock_arm_node, policy_node
+from remem_vla_ros.ros import mock_arm_node, policy_node, sim_scene_node
 from remem_vla_ros.ros.parameters import declare_parameters, defaults_yaml, ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
-NODES = [mock_arm_node, policy_node]
+NODES = [mock_arm_node, policy_node, sim_scene_node]
 
 
 @pytest.mark.parametrize('module', NODES, ids=lambda m: m.NODE_NAME)
