@@ -45,6 +45,26 @@ def _train(args: argparse.Namespace) -> int:
     return train(args.args, prog='remem-vla train')
 
 
+def _gen_demos(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from remem_vla_ros.ros.demo_recorder import generate
+    from remem_vla_ros.ros.sim_scene_node import parse_options
+    from remem_vla_ros.ros.parameters import ParameterError
+    try:
+        options = parse_options(args.task_option)
+    except ParameterError as error:
+        print(f'remem-vla gen-demos: {error}', file=sys.stderr)
+        return 2
+    results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
+                       log_dir=Path(args.out), progress=not args.no_progress)
+    succeeded = sum(r['success'] for r in results)
+    print(json.dumps({'task': args.task, 'episodes': len(results), 'expert_success': succeeded,
+                      'out': args.out}))
+    return 0 if succeeded == len(results) else 1
+
+
 def _docs(args: argparse.Namespace) -> int:
     from remem_vla_ros.cli.docs import update_readme
     return update_readme(args.write, check=args.check)
@@ -128,6 +148,22 @@ def build_parser() -> argparse.ArgumentParser:
                            help='train ReMem-VLA with slot streaming (see --help)')
     train.add_argument('args', nargs=argparse.REMAINDER)
     train.set_defaults(func=_train)
+
+    demos = sub.add_parser(
+        'gen-demos', help='record scripted expert demos as rosbag2 MCAP through the real nodes',
+        description='Start mock_arm_node and sim_scene_node, let the scripted expert drive the '
+                    'arm through the UR controller topics, and record cameras (30 Hz), '
+                    '/joint_states (125 Hz), gripper commands and the instruction into one MCAP '
+                    'bag per episode, in real time. bag2dataset converts them with its default '
+                    'profile. Exit status 1 if the expert failed an episode.')
+    demos.add_argument('--task', required=True, help='memory task (sim/tasks.py), e.g. spatial')
+    demos.add_argument('--episodes', type=int, required=True, help='number of episodes')
+    demos.add_argument('--out', required=True, help='directory for the bags')
+    demos.add_argument('--seed', type=int, default=0, help='seed of the first episode (0)')
+    demos.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
+                       help='task parameter, repeatable (e.g. start_pad=left)')
+    demos.add_argument('--no-progress', action='store_true', help='no progress bar')
+    demos.set_defaults(func=_gen_demos)
 
     docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
     docs.add_argument('--write', default='README.md', help='file to update (default README.md)')

@@ -128,18 +128,15 @@ class Expert:
         self.duration = t
 
     def at(self, t: float) -> tuple[np.ndarray, bool]:
-        """Joint targets and gripper at time t: linear in joint space between keyframes (the
-        gripper switches at the keyframe that asks for it)."""
+        """Joint targets and gripper at time t: linear in joint space between keyframes; the
+        gripper takes a keyframe's state from the start of the segment leading to it, so a
+        grasp or release happens during the hold at the place, with time for the fingers
+        (the 2F-85 takes 0.6 s) before the arm moves on."""
         for (t0, q0, _), (t1, q1, closed) in zip(self.keyframes, self.keyframes[1:]):
             if t <= t1:
                 a = (t - t0) / max(t1 - t0, 1e-9)
-                return q0 + a * (q1 - q0), (closed if a >= 1 - 1e-9 else
-                                             self._closed_before(t1))
+                return q0 + max(a, 0.0) * (q1 - q0), closed
         return self.keyframes[-1][1], self.keyframes[-1][2]
-
-    def _closed_before(self, t1: float) -> bool:
-        previous = [c for (t, _, c) in self.keyframes if t < t1]
-        return previous[-1] if previous else False
 
 
 def run_expert(episode: Episode, kinematics: UR5Kinematics, fps: float = 10.0,
