@@ -65,6 +65,33 @@ def _gen_demos(args: argparse.Namespace) -> int:
     return 0 if succeeded == len(results) else 1
 
 
+def _eval(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from remem_vla_ros.ros.parameters import ParameterError
+    from remem_vla_ros.ros.sim_scene_node import parse_options
+    from remem_vla_ros.sim.evaluation import evaluate, plot_outcomes
+    if (args.policy == 'checkpoint') != bool(args.checkpoint):
+        print('remem-vla eval: give --checkpoint DIR, or --policy expert|memoryless-oracle',
+              file=sys.stderr)
+        return 2
+    try:
+        options = parse_options(args.task_option)
+    except ParameterError as error:
+        print(f'remem-vla eval: {error}', file=sys.stderr)
+        return 2
+    result = evaluate(args.task, args.episodes, args.policy, args.seed, options,
+                      args.checkpoint, progress=not args.no_progress)
+    text = json.dumps(result, indent=2)
+    if args.json:
+        Path(args.json).write_text(text + '\n')
+        plot_outcomes(result, Path(args.json).with_suffix('.png'))
+    print(json.dumps({k: result[k] for k in ('task', 'policy', 'mode', 'episodes',
+                                             'success_rate', 'ci95')}))
+    return 0
+
+
 def _docs(args: argparse.Namespace) -> int:
     from remem_vla_ros.cli.docs import update_readme
     return update_readme(args.write, check=args.check)
@@ -164,6 +191,28 @@ def build_parser() -> argparse.ArgumentParser:
                        help='task parameter, repeatable (e.g. start_pad=left)')
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')
     demos.set_defaults(func=_gen_demos)
+
+    evaluate = sub.add_parser(
+        'eval', help='closed-loop evaluation on a simulated memory task',
+        description='Run closed-loop episodes (consecutive seeds) and report the success rate '
+                    'with a 95 %% Wilson interval and each episode\'s outcome and failure '
+                    'cause. Mode fast: the same core classes as the ROS graph (mock arm JTC '
+                    'emulation, scene, PolicyRunner + PolicyController) in-process on a '
+                    'simulated clock. (Mode ros, through the real processes, is not there yet.)')
+    evaluate.add_argument('--checkpoint', help='checkpoint directory to evaluate')
+    evaluate.add_argument('--policy', default='checkpoint',
+                          choices=('checkpoint', 'expert', 'memoryless-oracle'),
+                          help='checkpoint (default), or the scripted expert / memoryless oracle')
+    evaluate.add_argument('--task', required=True, help='memory task, e.g. spatial')
+    evaluate.add_argument('--episodes', type=int, default=20, help='episodes (20)')
+    evaluate.add_argument('--mode', default='fast', choices=('fast',), help='fast (in-process)')
+    evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
+    evaluate.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
+                          help='task parameter, repeatable')
+    evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '
+                          'plot next to it, .png)')
+    evaluate.add_argument('--no-progress', action='store_true', help='no progress bar')
+    evaluate.set_defaults(func=_eval)
 
     docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
     docs.add_argument('--write', default='README.md', help='file to update (default README.md)')

@@ -1,0 +1,186 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Closed-loop evaluation in ``fast`` mode: the same core classes as the ROS graph, in-process,
+on a simulated clock, faster than real time.
+
+    MockArm (the JTC emulation, 125 Hz) <- trajectories / gripper commands <- policy at 10 Hz
+    Scene (world + cameras) <- the arm's joint states; success judged at the end
+
+Policies: ``expert`` (the scripted expert streaming 1 s trajectories, as gen-demos does),
+``memoryless-oracle`` (the expert, but where memory must decide it guesses from the current
+frame: chance), or a checkpoint through PolicyRunner + PolicyController, exactly as
+policy_node runs them.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
+from remem_vla_ros.sim.scene import Scene
+from remem_vla_ros.sim.tasks import Expert, memoryless_return
+from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
+from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
+
+CONTROL_HZ = 125.0
+POLICY_HZ = 10.0
+
+
+@dataclass
+class Outcome:
+    seed: int
+    success: bool
+    cause: str                 # '' on success, else what was wrong at the end
+    duration_s: float
+    state: dict[str, Any]
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def failure_cause(state: dict[str, Any]) -> str:
+    if state['success']:
+        return ''
+    info = state['info']
+    if state['task'] == 'spatial':
+        if not info.get('visited_centre'):
+            return 'block never placed at the centre'
+        if not state['buttons'].get('button'):
+            return 'button not pressed'
+        return f'block not back on the {info["start_pad"]} pad'
+    return 'task not solved'
+
+
+class _ExpertPolicy:
+    def __init__(self, scene: Scene, kinematics: UR5Kinematics, memoryless: bool,
+                 rng: np.random.Generator) -> None:
+        if memoryless:
+            memoryless_return(scene.episode, rng)
+        self.expert = Expert(scene.episode, kinematics, POLICY_HZ)
+        self.closed = False
+        self.duration = self.expert.duration + 1.0
+
+    def act(self, t: float, arm: MockArm) -> None:
+        points = [TrajectoryPoint(dt, list(self.expert.at(t + dt)[0]))
+                  for dt in np.arange(1, 11) / POLICY_HZ]
+        arm.set_trajectory(TrajectoryCommand(list(UR_JOINT_NAMES), points), t)
+        want = self.expert.at(t)[1]
+        if want != self.closed:
+            arm.command_gripper([1.0 if want else 0.0])
+            self.closed = want
+
+
+class _CheckpointPolicy:
+    """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
+
+    def __init__(self, runner, scene: Scene, max_duration_s: float) -> None:
+        from remem_vla_ros.control.controller import ControllerConfig, PolicyController
+        self.runner = runner
+        self.scene = scene
+        runner.reset(scene.episode.instruction)
+        self.controller = PolicyController(ControllerConfig(fps=runner.info.fps),
+                                           runner.infer, runner.rollback)
+        self.controller.enabled = True
+        self.duration = max_duration_s
+
+    def act(self, t: float, arm: MockArm, state) -> None:
+        from remem_vla_ros.control.controller import TickInputs
+        frames = self.scene.frames()
+        gripper = float(state.positions[6] > 0.4)
+        result = self.controller.tick(TickInputs(
+            now=t, images=frames, ages_s={**{n: 0.0 for n in frames}, 'joint_states': 0.0},
+            joint_positions=state.positions[:6], state=np.append(state.positions[:6], gripper)))
+        if result.trajectory is not None:
+            tr = result.trajectory
+            keep = tr.t >= min(0.1, tr.t[-1])
+            points = [TrajectoryPoint(float(tt), list(q), list(qd), list(qdd))
+                      for tt, q, qd, qdd in zip(tr.t[keep], tr.q[keep], tr.qd[keep],
+                                                tr.qdd[keep])]
+            arm.set_trajectory(TrajectoryCommand(list(UR_JOINT_NAMES), points), t)
+        if result.gripper is not None:
+            arm.command_gripper([result.gripper])
+
+
+def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | None = None,
+                runner=None, kinematics: UR5Kinematics | None = None,
+                max_duration_s: float = 30.0) -> Outcome:
+    """One closed-loop episode in fast mode."""
+    kinematics = kinematics or UR5Kinematics()
+    scene = Scene(kinematics, task, seed, options)
+    arm = MockArm(MockArmConfig())
+    rng = np.random.default_rng(seed + 10_000)
+    if policy in ('expert', 'memoryless-oracle'):
+        actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', rng)
+    else:
+        actor = _CheckpointPolicy(runner, scene, max_duration_s)
+    steps = int(actor.duration * CONTROL_HZ)
+    every = int(CONTROL_HZ / POLICY_HZ)
+    state = arm.step(0.0)
+    for k in range(steps):
+        t = k / CONTROL_HZ
+        if k % every == 0:
+            if isinstance(actor, _ExpertPolicy):
+                actor.act(t, arm)
+            else:
+                actor.act(t, arm, state)
+        state = arm.step(t)
+        scene.update(state.positions[:6], float(state.positions[6]), 1.0 / CONTROL_HZ)
+    final = scene.state()
+    return Outcome(seed, final['success'], failure_cause(final), actor.duration, final)
+
+
+def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
+             options: dict[str, Any] | None = None, checkpoint: str | None = None,
+             progress: bool = True) -> dict[str, Any]:
+    """Episodes with consecutive seeds; the result has success_rate, its 95 % interval, and
+    every episode's outcome and failure cause."""
+    from tqdm import tqdm
+
+    kinematics = UR5Kinematics()
+    runner = None
+    if policy == 'checkpoint':
+        from remem_vla_ros.inference.runner import PolicyRunner
+        runner = PolicyRunner(checkpoint)
+    outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics)
+                for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress)]
+    wins = sum(o.success for o in outcomes)
+    low, high = wilson_interval(wins, episodes)
+    return {'task': task, 'policy': policy if policy != 'checkpoint' else checkpoint,
+            'mode': 'fast', 'episodes': episodes, 'success_rate': wins / max(episodes, 1),
+            'ci95': [round(low, 4), round(high, 4)],
+            'outcomes': [{'seed': o.seed, 'success': o.success, 'cause': o.cause}
+                         for o in outcomes]}
+
+
+def plot_outcomes(result: dict[str, Any], path) -> None:
+    """Per-episode outcomes and the success rate with its 95 % interval."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    outcomes = result['outcomes']
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3), width_ratios=[3, 1])
+    left.bar(range(len(outcomes)), [1 if o['success'] else 0.2 for o in outcomes],
+             color=['tab:green' if o['success'] else 'tab:red' for o in outcomes])
+    left.set_xlabel('episode')
+    left.set_yticks([])
+    left.set_title(f'{result["task"]}: {result["policy"]} ({result["mode"]})')
+    low, high = result['ci95']
+    rate = result['success_rate']
+    right.bar([0], [rate], yerr=[[rate - low], [high - rate]], capsize=6, color='tab:blue')
+    right.set_ylim(0, 1)
+    right.set_xticks([])
+    right.set_title(f'success {rate:.0%}')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
