@@ -29,6 +29,11 @@ def _bench_policy_node(args: argparse.Namespace) -> int:
     return run(duration_s=args.duration, preset_name=args.preset)
 
 
+def _bench_sim(args: argparse.Namespace) -> int:
+    from remem_vla_ros.bench.sim_throughput import run
+    return run(task=args.task, episodes=args.episodes)
+
+
 def _bench_bag2dataset(args: argparse.Namespace) -> int:
     from remem_vla_ros.bench.bag2dataset_throughput import run
     return run(duration_s=args.duration, width=args.width, height=args.height,
@@ -151,6 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument('--duration', type=float, default=60.0, help='seconds measured (60)')
     node.add_argument('--preset', default='tiny', help='model preset (tiny)')
     node.set_defaults(func=_bench_policy_node)
+    sim = bench_sub.add_parser(
+        'sim', help='render time per frame pair and fast-mode episodes per minute',
+        description='Time rendering both cameras, and fast-mode closed-loop episodes for the '
+                    'scripted expert and a tiny-preset checkpoint. Prints JSON.')
+    sim.add_argument('--task', default='spatial', help='task (spatial)')
+    sim.add_argument('--episodes', type=int, default=5, help='expert episodes timed (5)')
+    sim.set_defaults(func=_bench_sim)
     throughput = bench_sub.add_parser(
         'bag2dataset', help='conversion speed against the raw read+decode bound, and RSS',
         description='Write synthetic bags (two 30 Hz cameras, 125 Hz joint states), time the '
