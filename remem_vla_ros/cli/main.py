@@ -50,17 +50,24 @@ def _train(args: argparse.Namespace) -> int:
     return train(args.args, prog='remem-vla train')
 
 
+def _task_options(args: argparse.Namespace, command: str) -> dict | None:
+    """--task-option key=value items as a dict; None (after one line on stderr) if malformed."""
+    from remem_vla_ros.ros.parameters import ParameterError
+    from remem_vla_ros.ros.sim_scene_node import parse_options
+    try:
+        return parse_options(args.task_option)
+    except ParameterError as error:
+        print(f'remem-vla {command}: {error}', file=sys.stderr)
+        return None
+
+
 def _gen_demos(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
     from remem_vla_ros.ros.demo_recorder import generate
-    from remem_vla_ros.ros.sim_scene_node import parse_options
-    from remem_vla_ros.ros.parameters import ParameterError
-    try:
-        options = parse_options(args.task_option)
-    except ParameterError as error:
-        print(f'remem-vla gen-demos: {error}', file=sys.stderr)
+    options = _task_options(args, 'gen-demos')
+    if options is None:
         return 2
     results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
                        log_dir=Path(args.out), progress=not args.no_progress)
@@ -74,17 +81,13 @@ def _eval(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from remem_vla_ros.ros.parameters import ParameterError
-    from remem_vla_ros.ros.sim_scene_node import parse_options
     from remem_vla_ros.sim.evaluation import evaluate, plot_outcomes
     if (args.policy == 'checkpoint') != bool(args.checkpoint):
         print('remem-vla eval: give --checkpoint DIR, or --policy expert|memoryless-oracle',
               file=sys.stderr)
         return 2
-    try:
-        options = parse_options(args.task_option)
-    except ParameterError as error:
-        print(f'remem-vla eval: {error}', file=sys.stderr)
+    options = _task_options(args, 'eval')
+    if options is None:
         return 2
     result = evaluate(args.task, args.episodes, args.policy, args.seed, options,
                       args.checkpoint, progress=not args.no_progress)

@@ -70,6 +70,12 @@ class Trajectory:
     def duration(self) -> float:
         return float(self.t[-1])
 
+    def published(self, first_point_s: float) -> tuple[np.ndarray, ...]:
+        """(t, q, qd, qdd) of the points a controller is sent: those from ``first_point_s`` on
+        (the controller bridges from its own command to the first), always the last one."""
+        keep = self.t >= min(first_point_s, self.t[-1])
+        return self.t[keep], self.q[keep], self.qd[keep], self.qdd[keep]
+
     def sample(self, t: float) -> JointMotion:
         """The commanded motion ``t`` s after the start (held at the end); linear between
         points, which at 50 Hz is well inside the controller's own interpolation error."""

@@ -30,9 +30,8 @@ from remem_vla_ros.ros.conversions import trajectory_msg_from_command
 from remem_vla_ros.ros.graph import (call_service, private_node, spin_until, wait_for_service,
                                      wait_for_subscribers)
 from remem_vla_ros.ros.processes import NodeProcess, isolate_ros_graph
-from remem_vla_ros.sim.tasks import Expert, make_episode
-from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
-from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
+from remem_vla_ros.sim.tasks import Expert, expert_command, make_episode
+from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
 RECORDED = {'/wrist_camera/color/image_raw': Image,
             '/third_person_camera/color/image_raw': Image,
@@ -179,13 +178,8 @@ def generate(task: str, episodes: int, out: Path, seed: int = 0,
                     executor.spin_once(timeout_sec=0.005)
                     now = time.monotonic()
                     if now >= next_send:
-                        t = now - start
-                        points = [TrajectoryPoint(
-                            dt, list(expert.at(t + dt)[0]))
-                            for dt in np.arange(1, 11) / STREAM_HZ]
-                        trajectory.publish(trajectory_msg_from_command(
-                            TrajectoryCommand(list(UR_JOINT_NAMES), points)))
-                        want = expert.at(t)[1]
+                        command, want = expert_command(expert, now - start, hz=STREAM_HZ)
+                        trajectory.publish(trajectory_msg_from_command(command))
                         if want != closed:
                             gripper.publish(Float64MultiArray(data=[1.0 if want else 0.0]))
                             closed = want

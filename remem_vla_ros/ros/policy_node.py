@@ -173,9 +173,7 @@ def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_
     where we assumed) into a velocity spike the controller rejects; over 0.1 s it is smooth.
     """
     msg = JointTrajectory(joint_names=list(joints))
-    keep = trajectory.t >= min(first_point_s, trajectory.t[-1])
-    for t, q, qd, qdd in zip(trajectory.t[keep], trajectory.q[keep], trajectory.qd[keep],
-                             trajectory.qdd[keep]):
+    for t, q, qd, qdd in zip(*trajectory.published(first_point_s)):
         msg.points.append(JointTrajectoryPoint(
             positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
             time_from_start=seconds_to_duration(float(t))))

@@ -21,7 +21,7 @@ import numpy as np
 
 from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
 from remem_vla_ros.sim.scene import Scene
-from remem_vla_ros.sim.tasks import Expert, memoryless_return
+from remem_vla_ros.sim.tasks import Expert, expert_command, memoryless_return
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
 
@@ -71,10 +71,8 @@ class _ExpertPolicy:
         self.duration = self.expert.duration + 1.0
 
     def act(self, t: float, arm: MockArm) -> None:
-        points = [TrajectoryPoint(dt, list(self.expert.at(t + dt)[0]))
-                  for dt in np.arange(1, 11) / POLICY_HZ]
-        arm.set_trajectory(TrajectoryCommand(list(UR_JOINT_NAMES), points), t)
-        want = self.expert.at(t)[1]
+        command, want = expert_command(self.expert, t, hz=POLICY_HZ)
+        arm.set_trajectory(command, t)
         if want != self.closed:
             arm.command_gripper([1.0 if want else 0.0])
             self.closed = want
@@ -101,11 +99,9 @@ class _CheckpointPolicy:
             now=t, images=frames, ages_s={**{n: 0.0 for n in frames}, 'joint_states': 0.0},
             joint_positions=state.positions[:6], state=np.append(state.positions[:6], gripper)))
         if result.trajectory is not None:
-            tr = result.trajectory
-            keep = tr.t >= min(0.1, tr.t[-1])
+            # As policy_node publishes it (smoothing.first_point_s default 0.1 s).
             points = [TrajectoryPoint(float(tt), list(q), list(qd), list(qdd))
-                      for tt, q, qd, qdd in zip(tr.t[keep], tr.q[keep], tr.qd[keep],
-                                                tr.qdd[keep])]
+                      for tt, q, qd, qdd in zip(*result.trajectory.published(0.1))]
             arm.set_trajectory(TrajectoryCommand(list(UR_JOINT_NAMES), points), t)
         if result.gripper is not None:
             arm.command_gripper([result.gripper])

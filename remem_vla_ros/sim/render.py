@@ -6,7 +6,8 @@ Pinhole cameras, 256x256 RGB, 60 degree horizontal field of view: fx = fy = 128 
 = 221.7 px, principal point (128, 128). Every object is a set of flat polygons, drawn far to
 near in three layers: the table, then what lies flat on it (pads, buttons), then blocks, arm
 and fingers by mean depth (painter's order). A big floor polygon sorted by depth would paint
-over everything beyond its centre; the layers avoid that, which is enough for a tabletop. The arm is drawn in the third-person view as thick segments between its link origins.
+over everything beyond its centre; the layers avoid that, which is enough for a tabletop.
+The arm is drawn in the third-person view as thick segments between its link origins.
 Deterministic: the same state gives the same pixels.
 """
 from __future__ import annotations

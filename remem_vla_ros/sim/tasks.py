@@ -139,6 +139,17 @@ class Expert:
         return self.keyframes[-1][1], self.keyframes[-1][2]
 
 
+def expert_command(expert: Expert, t: float, horizon_s: float = 1.0, hz: float = 10.0):
+    """What a teleoperation client streams at ``t``: the next ``horizon_s`` of the expert's
+    joint path as a trajectory (positions only; the controller bridges from its own command),
+    and the gripper state now."""
+    from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
+    from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
+    steps = np.arange(1, int(round(horizon_s * hz)) + 1) / hz
+    points = [TrajectoryPoint(float(dt), list(expert.at(t + dt)[0])) for dt in steps]
+    return TrajectoryCommand(list(UR_JOINT_NAMES), points), expert.at(t)[1]
+
+
 def run_expert(episode: Episode, kinematics: UR5Kinematics, fps: float = 10.0,
                arm_lag_steps: int = 0) -> bool:
     """Play the expert in the kinematic world (the arm at its targets). :return: success."""
