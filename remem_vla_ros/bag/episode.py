@@ -29,6 +29,7 @@ from remem_vla_ros.bag.profile import BagProfile
 from remem_vla_ros.bag.reading import Bag, BagError, bag_sha256, header_stamp_ns
 from remem_vla_ros.bag.sync import (first_decrease, longest_fresh_run, make_grid, select,
                                     stale_stretches)
+from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.data.image_codec import ImageCodecError
 from remem_vla_ros.data.lerobot import (ROW_GROUP_ROWS, EpisodeRecord, IMAGE_STRUCT,
                                         Placement, camera_key, capture_key, data_schema)
@@ -79,21 +80,6 @@ class BagPlan:
     @property
     def reports(self) -> list[EpisodeReport]:
         return [p['report'] for p in self.plans]
-
-
-class _Hysteresis:
-    """Binary closed/open from a continuous value: closes above hi, opens below lo."""
-
-    def __init__(self, threshold: float, hysteresis: float) -> None:
-        self.lo, self.hi = threshold - hysteresis / 2, threshold + hysteresis / 2
-        self.closed = False
-
-    def __call__(self, value: float) -> float:
-        if self.closed and value < self.lo:
-            self.closed = False
-        elif not self.closed and value > self.hi:
-            self.closed = True
-        return 1.0 if self.closed else 0.0
 
 
 def _index_pass(bag: Bag, profile: BagProfile) -> dict[str, Any]:
@@ -180,7 +166,7 @@ def _index_pass(bag: Bag, profile: BagProfile) -> dict[str, Any]:
 def _gripper_series(index: dict[str, Any], profile: BagProfile) -> tuple[np.ndarray, np.ndarray]:
     """(stamps, binary) of the gripper state, hysteresis applied in time order at full rate."""
     g = profile.gripper
-    binarize = _Hysteresis(g.threshold, g.hysteresis)
+    binarize = Hysteresis(g.threshold, g.hysteresis)
     if g.command_topic:
         stream = index['streams'][g.command_topic]
         values = stream.values

@@ -1,29 +1,44 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""The gripper command from the chunk's gripper channel: hysteresis, sent only on a change."""
+"""Binary gripper state with hysteresis: the dataset's gripper channel (bag2dataset) and the
+command sent from the chunk's gripper channel (policy_node, only on a change)."""
 from __future__ import annotations
 
 
+class Hysteresis:
+    """Closed above threshold + h/2, open below threshold - h/2, unchanged in between."""
+
+    def __init__(self, threshold: float, hysteresis: float,
+                 closed: bool | None = False) -> None:
+        self.threshold = threshold
+        self.lo, self.hi = threshold - hysteresis / 2, threshold + hysteresis / 2
+        self.closed = closed                 # None: unknown, the first value decides
+
+    def __call__(self, value: float) -> float:
+        if self.closed is None:
+            self.closed = value > self.threshold
+        elif self.closed and value < self.lo:
+            self.closed = False
+        elif not self.closed and value > self.hi:
+            self.closed = True
+        return 1.0 if self.closed else 0.0
+
+
 class GripperCommander:
-    """Closes above threshold + h/2, opens below threshold - h/2 (0 open, 1 closed)."""
+    """The command to send for the chunk's gripper value (0 open, 1 closed), on change only."""
 
     def __init__(self, threshold: float = 0.5, hysteresis: float = 0.2) -> None:
-        self.lo, self.hi = threshold - hysteresis / 2, threshold + hysteresis / 2
-        self.closed: bool | None = None      # unknown until the first command
+        self.state = Hysteresis(threshold, hysteresis, closed=None)
+
+    @property
+    def closed(self) -> bool | None:
+        return self.state.closed
 
     def update(self, value: float) -> float | None:
         """The command to send now (0.0 or 1.0), or None when nothing changes."""
-        closed = self.closed
-        if closed is None:
-            closed = value > 0.5 * (self.lo + self.hi)
-        elif closed and value < self.lo:
-            closed = False
-        elif not closed and value > self.hi:
-            closed = True
-        if closed == self.closed:
-            return None
-        self.closed = closed
-        return 1.0 if closed else 0.0
+        before = self.state.closed
+        command = self.state(value)
+        return None if self.state.closed == before else command
 
     def reset(self) -> None:
-        self.closed = None
+        self.state.closed = None

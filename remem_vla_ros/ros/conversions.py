@@ -3,8 +3,11 @@
 """Message <-> pure-core conversions. No validation here: the cores judge what they receive."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -53,6 +56,17 @@ def trajectory_msg_from_command(command: TrajectoryCommand) -> JointTrajectory:
             effort=[float(x) for x in p.effort],
             time_from_start=seconds_to_duration(p.time_from_start)))
     return msg
+
+
+def joints_from_msg(msg: JointState, joints: Sequence[str], gripper: str
+                    ) -> tuple[np.ndarray, float] | None:
+    """(positions of ``joints`` in that order, the ``gripper`` joint or 0.0) from a JointState
+    with names in any order and extra joints; None if a joint is missing or the sizes differ."""
+    index = {n: i for i, n in enumerate(msg.name)}
+    if len(msg.position) != len(msg.name) or not all(j in index for j in joints):
+        return None
+    q = np.array([msg.position[index[j]] for j in joints])
+    return q, float(msg.position[index[gripper]]) if gripper in index else 0.0
 
 
 def joint_state_msg(state: MockArmState, stamp: Time) -> JointState:

@@ -39,7 +39,7 @@ from remem_vla_ros.bag.images import ImageError, decode, square_resize
 from remem_vla_ros.control.controller import ControllerConfig, PolicyController, TickInputs
 from remem_vla_ros.control.safety import SafetyConfig
 from remem_vla_ros.control.smoothing import SmoothingConfig, Trajectory
-from remem_vla_ros.ros.conversions import seconds_to_duration
+from remem_vla_ros.ros.conversions import joints_from_msg, seconds_to_duration
 from remem_vla_ros.ros.node_main import run_node
 from remem_vla_ros.ros.parameters import (
     declare_parameters, ParameterError, parameters_help, ParameterSpec)
@@ -318,19 +318,16 @@ class PolicyNode(Node):
         return frames, (time.perf_counter() - started) * 1e3
 
     def _on_joints(self, msg: JointState) -> None:
-        index = {n: i for i, n in enumerate(msg.name)}
-        if not all(j in index for j in self.joints) or len(msg.position) != len(msg.name):
+        joints = joints_from_msg(msg, self.joints, self.values['gripper.joint_name'])
+        if joints is None:
             return
-        q = np.array([msg.position[index[j]] for j in self.joints])
+        q, gripper_rad = joints
         if not np.all(np.isfinite(q)):
             # Never plan from a NaN: the stream goes stale and the arm holds.
             self.get_logger().error('non-finite joint positions ignored',
                                     throttle_duration_sec=5.0)
             return
-        gripper_name = self.values['gripper.joint_name']
-        gripper = float(msg.position[index[gripper_name]] >
-                        self.values['gripper.closed_threshold_rad']) if gripper_name in index \
-            else 0.0
+        gripper = float(gripper_rad > self.values['gripper.closed_threshold_rad'])
         self.joint_state.set((q, gripper))
 
     def _on_instruction(self, msg: String) -> None:

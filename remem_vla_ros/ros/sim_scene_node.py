@@ -23,6 +23,7 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from remem_vla_ros.ros.conversions import joints_from_msg
 from remem_vla_ros.ros.node_main import run_node
 from remem_vla_ros.ros.parameters import (
     declare_parameters, ParameterError, parameters_help, ParameterSpec)
@@ -97,12 +98,9 @@ class SimSceneNode(Node):
                                f'{values["rate_hz"]:g} Hz')
 
     def _on_joints(self, msg: JointState) -> None:
-        index = {n: i for i, n in enumerate(msg.name)}
-        if not all(j in index for j in UR_JOINT_NAMES):
-            return
-        q = np.array([msg.position[index[j]] for j in UR_JOINT_NAMES])
-        name = self.values['gripper.joint_name']
-        self.joints = (q, float(msg.position[index[name]]) if name in index else 0.0)
+        joints = joints_from_msg(msg, UR_JOINT_NAMES, self.values['gripper.joint_name'])
+        if joints is not None:
+            self.joints = joints
 
     def _on_timer(self) -> None:
         now = time.monotonic()
