@@ -66,8 +66,14 @@ def _gen_demos(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from remem_vla_ros.ros.demo_recorder import generate
+    from remem_vla_ros.sim.tasks import make_episode
     options = _task_options(args, 'gen-demos')
     if options is None:
+        return 2
+    try:
+        make_episode(args.task, args.seed, **options)      # a bad option fails before any work
+    except ValueError as error:
+        print(f'remem-vla gen-demos: {error}', file=sys.stderr)
         return 2
     results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
                        log_dir=Path(args.out), progress=not args.no_progress)
@@ -82,6 +88,7 @@ def _eval(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from remem_vla_ros.sim.evaluation import evaluate, plot_outcomes
+    from remem_vla_ros.sim.tasks import make_episode
     if (args.policy == 'checkpoint') != bool(args.checkpoint):
         print('remem-vla eval: give --checkpoint DIR, or --policy expert|memoryless-oracle',
               file=sys.stderr)
@@ -89,14 +96,22 @@ def _eval(args: argparse.Namespace) -> int:
     options = _task_options(args, 'eval')
     if options is None:
         return 2
-    result = evaluate(args.task, args.episodes, args.policy, args.seed, options,
-                      args.checkpoint, progress=not args.no_progress)
-    text = json.dumps(result, indent=2)
+    try:
+        make_episode(args.task, args.seed, **options)      # a bad option fails before any work
+    except ValueError as error:
+        print(f'remem-vla eval: {error}', file=sys.stderr)
+        return 2
+    if args.mode == 'ros':
+        from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run
+    else:
+        run = evaluate
+    result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
+                 progress=not args.no_progress, max_duration_s=args.max_duration)
     if args.json:
-        Path(args.json).write_text(text + '\n')
+        Path(args.json).write_text(json.dumps(result, indent=2) + '\n')
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
     print(json.dumps({k: result[k] for k in ('task', 'policy', 'mode', 'episodes',
-                                             'success_rate', 'ci95')}))
+                                             'success_rate', 'ci95', 'chance')}))
     return 0
 
 
@@ -106,6 +121,8 @@ def _docs(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from remem_vla_ros.sim.tasks import task_options_help, TASKS    # numpy only
+    options_help = 'Options per task: ' + '; '.join(task_options_help().splitlines())
     parser = argparse.ArgumentParser(
         prog='remem-vla',
         description='ReMem-VLA on a UR5 with ROS 2 Jazzy: tools around the policy.')
@@ -198,12 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
                     '/joint_states (125 Hz), gripper commands and the instruction into one MCAP '
                     'bag per episode, in real time. bag2dataset converts them with its default '
                     'profile. Exit status 1 if the expert failed an episode.')
-    demos.add_argument('--task', required=True, help='memory task (sim/tasks.py), e.g. spatial')
+    demos.add_argument('--task', required=True, choices=TASKS, help='memory task')
     demos.add_argument('--episodes', type=int, required=True, help='number of episodes')
     demos.add_argument('--out', required=True, help='directory for the bags')
     demos.add_argument('--seed', type=int, default=0, help='seed of the first episode (0)')
     demos.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
-                       help='task parameter, repeatable (e.g. start_pad=left)')
+                       help='task parameter, repeatable (e.g. start_pad=left); '
+                       'unset ones are drawn from the seed. ' + options_help)
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')
     demos.set_defaults(func=_gen_demos)
 
@@ -211,19 +229,27 @@ def build_parser() -> argparse.ArgumentParser:
         'eval', help='closed-loop evaluation on a simulated memory task',
         description='Run closed-loop episodes (consecutive seeds) and report the success rate '
                     'with a 95 %% Wilson interval and each episode\'s outcome and failure '
-                    'cause. Mode fast: the same core classes as the ROS graph (mock arm JTC '
+                    'cause, against the task\'s chance level (what a memoryless policy can '
+                    'score). Mode fast: the same core classes as the ROS graph (mock arm JTC '
                     'emulation, scene, PolicyRunner + PolicyController) in-process on a '
-                    'simulated clock. (Mode ros, through the real processes, is not there yet.)')
+                    'simulated clock. Mode ros: mock_arm_node, sim_scene_node and policy_node '
+                    'as processes, driven through their services in real time. An episode '
+                    'lasts as long as the expert\'s demo of it unless --max-duration is given.')
     evaluate.add_argument('--checkpoint', help='checkpoint directory to evaluate')
     evaluate.add_argument('--policy', default='checkpoint',
                           choices=('checkpoint', 'expert', 'memoryless-oracle'),
                           help='checkpoint (default), or the scripted expert / memoryless oracle')
-    evaluate.add_argument('--task', required=True, help='memory task, e.g. spatial')
+    evaluate.add_argument('--task', required=True, choices=TASKS, help='memory task')
     evaluate.add_argument('--episodes', type=int, default=20, help='episodes (20)')
-    evaluate.add_argument('--mode', default='fast', choices=('fast',), help='fast (in-process)')
+    evaluate.add_argument('--mode', default='fast', choices=('fast', 'ros'),
+                          help='fast (in-process, simulated clock; default) or ros (processes, '
+                          'real time)')
+    evaluate.add_argument('--max-duration', type=float, metavar='S',
+                          help='seconds per checkpoint episode (default: the demo\'s length)')
     evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
     evaluate.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
-                          help='task parameter, repeatable')
+                          help='task parameter, repeatable; unset ones are drawn from each '
+                          'episode\'s seed. ' + options_help)
     evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '
                           'plot next to it, .png)')
     evaluate.add_argument('--no-progress', action='store_true', help='no progress bar')

@@ -18,19 +18,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64MultiArray, String
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory
 
-from remem_vla_ros.ros.conversions import trajectory_msg_from_command
-from remem_vla_ros.ros.graph import (call_service, private_node, spin_until, wait_for_service,
-                                     wait_for_subscribers)
-from remem_vla_ros.ros.processes import NodeProcess, isolate_ros_graph
-from remem_vla_ros.sim.tasks import Expert, expert_command, make_episode
+from remem_vla_ros.ros.sim_graph import SimGraph, STREAM_HZ
+from remem_vla_ros.sim.evaluation import TAIL_S
+from remem_vla_ros.sim.tasks import Expert, make_episode
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
 RECORDED = {'/wrist_camera/color/image_raw': Image,
@@ -39,7 +32,6 @@ RECORDED = {'/wrist_camera/color/image_raw': Image,
             '/instruction': String}
 TYPE_NAMES = {Image: 'sensor_msgs/msg/Image', JointState: 'sensor_msgs/msg/JointState',
               Float64MultiArray: 'std_msgs/msg/Float64MultiArray', String: 'std_msgs/msg/String'}
-STREAM_HZ = 10.0
 
 
 def to_rosbags(msg: Any, typestore) -> Any:
@@ -101,23 +93,6 @@ class _Recorder:
         self.messages = []
 
 
-def _set_parameters(executor, client, values: dict[str, Any]) -> None:
-    request = SetParameters.Request()
-    for name, value in values.items():
-        if isinstance(value, int):
-            v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-        elif isinstance(value, list):
-            v = ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
-                               string_array_value=value)
-        else:
-            v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=str(value))
-        request.parameters.append(ParameterMsg(name=name, value=v))
-    result = call_service(executor, client, request)
-    failed = [r.reason for r in result.results if not r.successful]
-    if failed:
-        raise RuntimeError(f'sim_scene_node refused parameters: {failed}')
-
-
 def generate(task: str, episodes: int, out: Path, seed: int = 0,
              options: dict[str, Any] | None = None, log_dir: Path | None = None,
              progress: bool = True) -> list[dict[str, Any]]:
@@ -127,76 +102,34 @@ def generate(task: str, episodes: int, out: Path, seed: int = 0,
     """
     from tqdm import tqdm
 
-    isolate_ros_graph()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     options = options or {}
     kinematics = UR5Kinematics()
-    arm = NodeProcess('mock_arm_node', [], log_dir=log_dir)
-    scene = NodeProcess('sim_scene_node', ['--ros-args', '-p', f'task:={task}', '-p',
-                                           f'seed:={seed}'], log_dir=log_dir)
     results = []
-    try:
-        with private_node('gen_demos') as (node, executor):
-            recorder = _Recorder()
-            for topic, kind in RECORDED.items():
-                node.create_subscription(kind, topic, recorder.callback(topic), 50)
-            states: list[dict] = []
-            node.create_subscription(String, '/sim_scene_node/task_state',
-                                     lambda m: states.append(json.loads(m.data)), 10)
-            trajectory = node.create_publisher(
-                JointTrajectory, '/scaled_joint_trajectory_controller/joint_trajectory', 10)
-            gripper = node.create_publisher(Float64MultiArray, '/gripper_controller/commands',
-                                            10)
-            instruction = node.create_publisher(String, '/instruction', 10)
-            arm_reset = node.create_client(Trigger, '/mock_arm_node/reset')
-            scene_reset = node.create_client(Trigger, '/sim_scene_node/reset')
-            scene_params = node.create_client(SetParameters, '/sim_scene_node/set_parameters')
-            for client in (arm_reset, scene_reset, scene_params):
-                wait_for_service(executor, client, 60)
-            wait_for_subscribers(executor, trajectory, 60)
-            wait_for_subscribers(executor, gripper, 60)
-            for e in tqdm(range(episodes), desc=f'gen-demos {task}', disable=not progress):
-                episode_seed = seed + e
-                episode = make_episode(task, episode_seed, **options)
-                expert = Expert(episode, kinematics, STREAM_HZ)
-                _set_parameters(executor, scene_params, {
-                    'seed': episode_seed, 'task': task,
-                    'task_options': [f'{k}={v}' for k, v in options.items()] or ['']})
-                call_service(executor, arm_reset, Trigger.Request())
-                gripper.publish(Float64MultiArray(data=[0.0]))
-                call_service(executor, scene_reset, Trigger.Request())
-                states.clear()
-                spin_until(executor, lambda: bool(states), 10, 'task state after reset')
-                recorder.active = True
-                instruction.publish(String(data=episode.instruction))
-                start = time.monotonic()
-                closed = False
-                next_send = start
-                end = start + expert.duration + 1.0
-                while time.monotonic() < end:
-                    executor.spin_once(timeout_sec=0.005)
-                    now = time.monotonic()
-                    if now >= next_send:
-                        command, want = expert_command(expert, now - start, hz=STREAM_HZ)
-                        trajectory.publish(trajectory_msg_from_command(command))
-                        if want != closed:
-                            gripper.publish(Float64MultiArray(data=[1.0 if want else 0.0]))
-                            closed = want
-                        next_send += 1.0 / STREAM_HZ
-                recorder.active = False
-                final = states[-1] if states else {}
-                bag = out / f'episode_{e:04d}'
-                frames = sum(1 for _, topic, _ in recorder.messages
-                             if topic == '/third_person_camera/color/image_raw')
-                recorder.write(bag)
-                (bag / 'instruction.txt').write_text(episode.instruction + '\n')
-                results.append({'bag': str(bag), 'seed': episode_seed,
-                                'success': bool(final.get('success')), 'camera_frames': frames,
-                                'final_state': final,
-                                'duration_s': round(expert.duration + 1.0, 2)})
-    finally:
-        scene.stop()
-        arm.stop()
+    with SimGraph(task, log_dir=log_dir) as graph:
+        recorder = _Recorder()
+        for topic, kind in RECORDED.items():
+            graph.node.create_subscription(kind, topic, recorder.callback(topic), 50)
+        instruction = graph.node.create_publisher(String, '/instruction', 10)
+        for e in tqdm(range(episodes), desc=f'gen-demos {task}', disable=not progress):
+            episode_seed = seed + e
+            episode = make_episode(task, episode_seed, **options)
+            expert = Expert(episode, kinematics, STREAM_HZ)
+            graph.start_episode(options, episode_seed)
+            recorder.active = True
+            instruction.publish(String(data=episode.instruction))
+            final = graph.stream_expert(expert, expert.duration + TAIL_S)
+            recorder.active = False
+            bag = out / f'episode_{e:04d}'
+            frames = sum(1 for _, topic, _ in recorder.messages
+                         if topic == '/third_person_camera/color/image_raw')
+            recorder.write(bag)
+            (bag / 'instruction.txt').write_text(episode.instruction + '\n')
+            results.append({'bag': str(bag), 'seed': episode_seed,
+                            'success': bool(final.get('success')),
+                            'cause': final.get('cause', 'no task state'),
+                            'camera_frames': frames, 'final_state': final,
+                            'duration_s': round(expert.duration + TAIL_S, 2)})
     (out / 'gen_demos.json').write_text(json.dumps(results, indent=2))
     return results

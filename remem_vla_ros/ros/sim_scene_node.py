@@ -31,7 +31,8 @@ from remem_vla_ros.sim.ur5_kinematics import KinematicsError, UR_JOINT_NAMES
 
 NODE_NAME = 'sim_scene_node'
 PARAMETERS = (
-    ParameterSpec('task', 'spatial', 'memory task of the next episode (sim/tasks.py TASKS)',
+    ParameterSpec('task', 'spatial', 'memory task of the next episode: spatial, temporal, '
+                  'episodic, visual, sequential or long_horizon',
                   read_only=False),
     ParameterSpec('seed', 0, 'seed of the next episode', min_value=0, max_value=2**31 - 1,
                   read_only=False),

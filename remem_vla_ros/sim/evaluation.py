@@ -7,9 +7,10 @@ on a simulated clock, faster than real time.
     Scene (world + cameras) <- the arm's joint states; success judged at the end
 
 Policies: ``expert`` (the scripted expert streaming 1 s trajectories, as gen-demos does),
-``memoryless-oracle`` (the expert, but where memory must decide it guesses from the current
-frame: chance), or a checkpoint through PolicyRunner + PolicyController, exactly as
-policy_node runs them.
+``memoryless-oracle`` (the expert, but where memory must decide it guesses as well as the
+current frame allows: chance), or a checkpoint through PolicyRunner + PolicyController, exactly
+as policy_node runs them. An episode lasts as long as the expert's demo of it (its plan plus
+TAIL_S), unless ``max_duration_s`` says otherwise.
 """
 from __future__ import annotations
 
@@ -21,12 +22,13 @@ import numpy as np
 
 from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
 from remem_vla_ros.sim.scene import Scene
-from remem_vla_ros.sim.tasks import Expert, expert_command, memoryless_return
+from remem_vla_ros.sim.tasks import Expert, expert_command, make_episode
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
 
 CONTROL_HZ = 125.0
 POLICY_HZ = 10.0
+TAIL_S = 1.0           # after the expert's last waypoint, as gen-demos records
 
 
 @dataclass
@@ -36,6 +38,7 @@ class Outcome:
     cause: str                 # '' on success, else what was wrong at the end
     duration_s: float
     state: dict[str, Any]
+    policy_chunks: int | None = None    # ros mode: action chunks policy_node published
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -48,27 +51,23 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def failure_cause(state: dict[str, Any]) -> str:
-    if state['success']:
-        return ''
-    info = state['info']
-    if state['task'] == 'spatial':
-        if not info.get('visited_centre'):
-            return 'block never placed at the centre'
-        if not state['buttons'].get('button'):
-            return 'button not pressed'
-        return f'block not back on the {info["start_pad"]} pad'
-    return 'task not solved'
+def episode_duration(task: str, seed: int, options: dict[str, Any] | None,
+                     kinematics: UR5Kinematics) -> float:
+    """Seconds of the expert's demo of this episode (what a policy trained on it gets)."""
+    episode = make_episode(task, seed, **(options or {}))
+    return Expert(episode, kinematics, POLICY_HZ).duration + TAIL_S
 
 
 class _ExpertPolicy:
+    """The expert's (or the memoryless oracle's) plan of the scene's episode."""
+
     def __init__(self, scene: Scene, kinematics: UR5Kinematics, memoryless: bool,
-                 rng: np.random.Generator) -> None:
-        if memoryless:
-            memoryless_return(scene.episode, rng)
-        self.expert = Expert(scene.episode, kinematics, POLICY_HZ)
+                 options: dict[str, Any] | None) -> None:
+        plan = make_episode(scene.episode.task, scene.episode.seed, memoryless,
+                            **(options or {}))
+        self.expert = Expert(plan, kinematics, POLICY_HZ)
         self.closed = False
-        self.duration = self.expert.duration + 1.0
+        self.duration = self.expert.duration + TAIL_S
 
     def act(self, t: float, arm: MockArm) -> None:
         command, want = expert_command(self.expert, t, hz=POLICY_HZ)
@@ -81,7 +80,7 @@ class _ExpertPolicy:
 class _CheckpointPolicy:
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
 
-    def __init__(self, runner, scene: Scene, max_duration_s: float) -> None:
+    def __init__(self, runner, scene: Scene, duration_s: float) -> None:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
@@ -89,7 +88,7 @@ class _CheckpointPolicy:
         self.controller = PolicyController(ControllerConfig(fps=runner.info.fps),
                                            runner.infer, runner.rollback)
         self.controller.enabled = True
-        self.duration = max_duration_s
+        self.duration = duration_s
 
     def act(self, t: float, arm: MockArm, state) -> None:
         from remem_vla_ros.control.controller import TickInputs
@@ -109,16 +108,16 @@ class _CheckpointPolicy:
 
 def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | None = None,
                 runner=None, kinematics: UR5Kinematics | None = None,
-                max_duration_s: float = 30.0) -> Outcome:
+                max_duration_s: float | None = None) -> Outcome:
     """One closed-loop episode in fast mode."""
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
     arm = MockArm(MockArmConfig())
-    rng = np.random.default_rng(seed + 10_000)
     if policy in ('expert', 'memoryless-oracle'):
-        actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', rng)
+        actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options)
     else:
-        actor = _CheckpointPolicy(runner, scene, max_duration_s)
+        actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
+            task, seed, options, kinematics))
     steps = int(actor.duration * CONTROL_HZ)
     every = int(CONTROL_HZ / POLICY_HZ)
     state = arm.step(0.0)
@@ -132,14 +131,13 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         state = arm.step(t)
         scene.update(state.positions[:6], float(state.positions[6]), 1.0 / CONTROL_HZ)
     final = scene.state()
-    return Outcome(seed, final['success'], failure_cause(final), actor.duration, final)
+    return Outcome(seed, final['success'], final['cause'], actor.duration, final)
 
 
 def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
              options: dict[str, Any] | None = None, checkpoint: str | None = None,
-             progress: bool = True) -> dict[str, Any]:
-    """Episodes with consecutive seeds; the result has success_rate, its 95 % interval, and
-    every episode's outcome and failure cause."""
+             progress: bool = True, max_duration_s: float | None = None) -> dict[str, Any]:
+    """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result."""
     from tqdm import tqdm
 
     kinematics = UR5Kinematics()
@@ -147,15 +145,25 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
     if policy == 'checkpoint':
         from remem_vla_ros.inference.runner import PolicyRunner
         runner = PolicyRunner(checkpoint)
-    outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics)
+    outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics, max_duration_s)
                 for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress)]
+    return summarize(task, policy if policy != 'checkpoint' else checkpoint, 'fast', outcomes)
+
+
+def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dict[str, Any]:
+    """success_rate, its 95 % Wilson interval, the chance level (the mean over the episodes'
+    instances), and every episode's outcome and failure cause."""
     wins = sum(o.success for o in outcomes)
-    low, high = wilson_interval(wins, episodes)
-    return {'task': task, 'policy': policy if policy != 'checkpoint' else checkpoint,
-            'mode': 'fast', 'episodes': episodes, 'success_rate': wins / max(episodes, 1),
+    low, high = wilson_interval(wins, len(outcomes))
+    return {'task': task, 'policy': policy, 'mode': mode, 'episodes': len(outcomes),
+            'success_rate': wins / max(len(outcomes), 1),
             'ci95': [round(low, 4), round(high, 4)],
-            'outcomes': [{'seed': o.seed, 'success': o.success, 'cause': o.cause}
-                         for o in outcomes]}
+            'chance': round(float(np.mean([o.state['chance'] for o in outcomes])), 4)
+            if outcomes else None,
+            'outcomes': [{'seed': o.seed, 'success': o.success, 'cause': o.cause,
+                          'duration_s': round(o.duration_s, 2),
+                          **({} if o.policy_chunks is None else
+                             {'policy_chunks': o.policy_chunks})} for o in outcomes]}
 
 
 def plot_outcomes(result: dict[str, Any], path) -> None:

@@ -76,6 +76,13 @@ def _disc(xy: np.ndarray, radius: float, z: float, n: int = 16) -> np.ndarray:
 def scene_polygons(world: World) -> list[tuple[int, np.ndarray, tuple[int, int, int]]]:
     """Polygons (layer, world points, RGB) of everything on the table."""
     polygons = [(0, TABLE, TABLE_COLOR)]
+    for stripe in world.stripes:
+        along = (stripe.end - stripe.start) / np.linalg.norm(stripe.end - stripe.start)
+        side = np.array([-along[1], along[0]]) * stripe.width / 2
+        corners = [stripe.start - side, stripe.end - side, stripe.end + side, stripe.start + side]
+        polygons.append((1, np.array([[x, y, 0.0005] for x, y in corners]), stripe.color))
+    for light in world.lights:
+        polygons.append((1, _disc(light.xy, light.radius, 0.002), world.light_color(light)))
     for pad in world.pads:
         polygons.append((1, _square(pad.xy, pad.size / 2, 0.001), pad.color))
     for button in world.buttons:
@@ -101,7 +108,7 @@ def render(world: World, camera: Camera, arm_points: np.ndarray | None = None) -
         pixels, depth = camera.project(points)
         if np.all(depth > 0.01):
             items.append((layer, float(depth.mean()), 'poly', pixels, color))
-    if arm_points is not None:
+    if arm_points is not None and world.tip is not None:
         pixels, depth = camera.project(arm_points)
         for i in range(len(arm_points) - 1):
             if depth[i] > 0.01 and depth[i + 1] > 0.01:

@@ -51,10 +51,13 @@ class Scene:
     def state(self) -> dict[str, Any]:
         e = self.episode
         world = e.world
+        cause = e.failure()
         return {'task': e.task, 'seed': e.seed, 'instruction': e.instruction,
-                'success': e.success(), 'time_s': round(world.time, 3),
-                'gripper_closed': world.gripper_closed,
+                'success': not cause, 'cause': cause, 'chance': e.chance(),
+                'time_s': round(world.time, 3), 'gripper_closed': world.gripper_closed,
                 'blocks': {b.name: [round(float(v), 4) for v in b.xy] + [b.held]
                            for b in world.blocks},
                 'buttons': {b.name: b.presses for b in world.buttons},
-                'info': {k: v for k, v in e.info.items()}}
+                'holds_s': {b.name: [round(h, 3) for h in b.holds] for b in world.buttons},
+                'press_log': list(world.press_log), 'touch_log': list(world.touch_log),
+                'info': dict(e.info)}

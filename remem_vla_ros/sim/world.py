@@ -7,7 +7,12 @@ fingertips are TIP_OFFSET below tool0 along its z axis. Rules, checked every ste
 - grasp: the gripper closes (rising edge) with the tip within GRASP_RADIUS of a block's centre
   in the plane and below GRASP_HEIGHT; the block then follows the tip;
 - release: the gripper opens; a held block drops to the table under the tip;
-- press: a button is pressed while the tip is within its radius and below PRESS_HEIGHT.
+- press: a button is pressed while the tip is within its radius and below PRESS_HEIGHT; each
+  press is logged in order, with how long it was held;
+- push: a closed gripper moving low against a block (no block held) shoves it ahead, along
+  the direction of motion, to stay PUSH_RADIUS in front;
+- touch: an open gripper's tip just above a block (no grasp) touches it; touches are logged;
+- a cue light shows its colour until ``off_at_s``, then goes dark.
 Pure numpy; no ROS, no rendering (render.py draws this state).
 """
 from __future__ import annotations
@@ -21,6 +26,9 @@ GRASP_RADIUS = 0.03      # m
 GRASP_HEIGHT = 0.05      # m above the table
 PRESS_HEIGHT = 0.03      # m
 BLOCK_SIZE = 0.04        # m, cube side
+PUSH_RADIUS = BLOCK_SIZE / 2 + 0.015     # m, tip to block centre for a push to carry it
+TOUCH_RADIUS = 0.025     # m
+TOUCH_HEIGHT = 0.02      # m above a block's top face
 
 
 @dataclass
@@ -48,6 +56,30 @@ class Button:
     color: tuple[int, int, int] = (200, 40, 40)
     pressed: bool = False
     presses: int = 0                      # rising edges
+    holds: list[float] = field(default_factory=list)    # s, of every completed press
+    pressed_at: float = 0.0
+
+
+@dataclass
+class Light:
+    """A cue light: a disc on the table showing ``color`` until ``off_at_s``."""
+
+    name: str
+    xy: np.ndarray
+    color: tuple[int, int, int]
+    off_at_s: float
+    radius: float = 0.035
+    off_color: tuple[int, int, int] = (60, 60, 60)
+
+
+@dataclass
+class Stripe:
+    """A painted line on the table from ``start`` to ``end`` (xy)."""
+
+    start: np.ndarray
+    end: np.ndarray
+    width: float = 0.01
+    color: tuple[int, int, int] = (250, 250, 250)
 
 
 @dataclass
@@ -55,17 +87,26 @@ class World:
     blocks: list[Block] = field(default_factory=list)
     pads: list[Pad] = field(default_factory=list)
     buttons: list[Button] = field(default_factory=list)
+    lights: list[Light] = field(default_factory=list)
+    stripes: list[Stripe] = field(default_factory=list)
     gripper_closed: bool = False
-    tip: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tip: np.ndarray | None = None
     time: float = 0.0
+    press_log: list[str] = field(default_factory=list)    # button names, in press order
+    touch_log: list[str] = field(default_factory=list)    # block names, in touch order
+    touching: set[str] = field(default_factory=set)
 
     def block(self, name: str) -> Block:
         return next(b for b in self.blocks if b.name == name)
+
+    def light_color(self, light: Light) -> tuple[int, int, int]:
+        return light.color if self.time < light.off_at_s else light.off_color
 
     def step(self, tool_rotation: np.ndarray, tool_position: np.ndarray, gripper_closed: bool,
              dt: float) -> None:
         """Advance by ``dt`` with the arm's tool0 pose and the gripper's binary state."""
         self.time += dt
+        previous = self.tip
         self.tip = tool_position + tool_rotation[:, 2] * TIP_OFFSET
         closing = gripper_closed and not self.gripper_closed
         opening = self.gripper_closed and not gripper_closed
@@ -83,12 +124,40 @@ class World:
                 else:
                     block.xy = self.tip[:2].copy()
                     block.z = max(self.tip[2] - BLOCK_SIZE / 2, 0.0)
+        held = any(b.held for b in self.blocks)
+        moved = self.tip[:2] - previous[:2] if previous is not None else np.zeros(2)
+        step = float(np.linalg.norm(moved))
+        if gripper_closed and not held and self.tip[2] < BLOCK_SIZE and step > 1e-9:
+            # The closed fingers are a flat face across the direction of motion: a block in
+            # front of it, within the face's width, is shoved along that direction only, to
+            # stay PUSH_RADIUS ahead (a point pusher would shove it sideways at any offset).
+            direction = moved / step
+            for block in self.blocks:
+                offset = block.xy - self.tip[:2]
+                along = float(offset @ direction)
+                across = float(np.linalg.norm(offset - along * direction))
+                if -step < along < PUSH_RADIUS and across < BLOCK_SIZE / 2 + 0.01:
+                    block.xy = block.xy + (PUSH_RADIUS - along) * direction
+        for block in self.blocks:
+            touching = (not gripper_closed and not block.held
+                        and np.linalg.norm(block.xy - self.tip[:2]) < TOUCH_RADIUS
+                        and self.tip[2] < block.z + BLOCK_SIZE + TOUCH_HEIGHT)
+            if touching and block.name not in self.touching:
+                self.touch_log.append(block.name)
+            (self.touching.add if touching else self.touching.discard)(block.name)
         for button in self.buttons:
             down = (np.linalg.norm(button.xy - self.tip[:2]) < button.radius
                     and self.tip[2] < PRESS_HEIGHT)
             if down and not button.pressed:
                 button.presses += 1
+                button.pressed_at = self.time
+                self.press_log.append(button.name)
+            if button.pressed and not down:
+                button.holds.append(self.time - button.pressed_at)
             button.pressed = down
+
+    def button(self, name: str) -> Button:
+        return next(b for b in self.buttons if b.name == name)
 
     def on_pad(self, block: Block, pad: Pad) -> bool:
         return not block.held and bool(np.all(np.abs(block.xy - pad.xy) < pad.size / 2))

@@ -1,0 +1,60 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""sequential: press the three buttons in the instructed order, each once.
+
+The instruction names the order; the buttons look the same before and after a press, and the
+arm waits at READY between presses, so the frame never shows how far along the sequence is.
+
+Chance: at each of the three identical-looking decision points a memoryless policy presses a
+button drawn from one fixed distribution; the right sequence of three distinct buttons has
+probability at most (1/3)^3 = 1/27 (even when told how many presses to make).
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from remem_vla_ros.sim.tasks.common import (
+    COLORS, Option, PAUSE_S, READY, Task, press, ready, wait)
+from remem_vla_ros.sim.world import Button, World
+
+BUTTON_XY = {'red': (0.50, 0.16), 'green': (0.50, 0.0), 'yellow': (0.50, -0.16)}
+ORDERS = tuple(','.join(p) for p in itertools.permutations(BUTTON_XY))
+
+
+class Sequential(Task):
+    name = 'sequential'
+    memory = 'which buttons are already pressed (sequential memory)'
+    options = (Option('order', 'button colours in the order to press them', choices=ORDERS),)
+
+    def build(self, rng, options):
+        world = World(buttons=[Button(name, np.array(xy), color=COLORS[name])
+                               for name, xy in BUTTON_XY.items()])
+        order = options['order'].split(',')
+        return (world, f'press the {order[0]}, then the {order[1]}, then the {order[2]} button',
+                dict(options))
+
+    def truth(self, info):
+        return {'presses': info['order'].split(',')}
+
+    def guess(self, info, rng):
+        return {'presses': [str(rng.choice(list(BUTTON_XY))) for _ in BUTTON_XY]}
+
+    def plan(self, info, decisions):
+        # The arm pauses at READY before each decision, so the decision frames are still ones.
+        moves = [*ready(seconds=1.5), *wait(READY, False, PAUSE_S)]
+        for name in decisions['presses']:
+            moves += [*press(BUTTON_XY[name], seconds=1.0), *ready(seconds=1.0),
+                      *wait(READY, False, PAUSE_S)]
+        return moves + wait(READY, False, 1.0)
+
+    def failure(self, episode):
+        pressed = episode.world.press_log
+        order = episode.info['order'].split(',')
+        if pressed != order:
+            return f'pressed {",".join(pressed) or "nothing"} instead of {",".join(order)}'
+        return ''
+
+    def chance(self, info):
+        return (1 / len(BUTTON_XY)) ** len(BUTTON_XY)

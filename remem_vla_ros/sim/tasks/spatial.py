@@ -1,0 +1,80 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""spatial: put the block back (the paper's Rearrange Block).
+
+The block starts on one of three pads; the expert moves it to the centre, presses the button,
+and returns it to the pad it started on. By then the three pads look alike: only memory of
+the start tells them apart. A memoryless policy picks one of three: chance 1/3.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from remem_vla_ros.sim.tasks.common import Episode, Option, Task, Waypoint, pick, place, press
+from remem_vla_ros.sim.world import Block, Button, Pad, World
+
+PAD_XY = {'left': (0.55, 0.2), 'middle': (0.55, 0.0), 'right': (0.55, -0.2)}
+CENTRE_XY = (0.38, 0.0)
+BUTTON_XY = (0.38, 0.22)
+BLOCK_COLOR = (40, 90, 220)
+
+
+def add_spatial(world: World, start: str) -> None:
+    """The spatial task's objects (long_horizon composes them with others)."""
+    world.pads += [Pad(name, np.array(xy)) for name, xy in PAD_XY.items()]
+    world.blocks.append(Block('block', BLOCK_COLOR, np.array(PAD_XY[start], dtype=float)))
+    world.buttons.append(Button('button', np.array(BUTTON_XY)))
+
+
+def spatial_plan(start: str, return_pad: str) -> list[Waypoint]:
+    return [*pick(PAD_XY[start]), *place(CENTRE_XY), *press(BUTTON_XY),
+            *pick(CENTRE_XY), *place(PAD_XY[return_pad])]
+
+
+def spatial_observe(episode: Episode) -> None:
+    block = episode.world.block('block')
+    if not block.held and np.linalg.norm(block.xy - np.array(CENTRE_XY)) < 0.03:
+        episode.info['visited_centre'] = True
+
+
+def spatial_failure(episode: Episode) -> str:
+    world, info = episode.world, episode.info
+    if not info.get('visited_centre'):
+        return 'block never placed at the centre'
+    if world.button('button').presses < 1:
+        return 'button not pressed'
+    start = next(p for p in world.pads if p.name == info['start_pad'])
+    if not world.on_pad(world.block('block'), start):
+        return f'block not back on the {info["start_pad"]} pad'
+    return ''
+
+
+class Spatial(Task):
+    name = 'spatial'
+    memory = 'where the block started (spatial memory)'
+    options = (Option('start_pad', 'pad the block starts on', choices=tuple(PAD_XY)),)
+
+    def build(self, rng, options):
+        world = World()
+        add_spatial(world, options['start_pad'])
+        return world, 'put the block back where it was', {**options, 'visited_centre': False}
+
+    def truth(self, info):
+        return {'return_pad': info['start_pad']}
+
+    def guess(self, info, rng):
+        return {'return_pad': str(rng.choice(list(PAD_XY)))}
+
+    def plan(self, info, decisions: dict[str, Any]):
+        return spatial_plan(info['start_pad'], decisions['return_pad'])
+
+    def observe(self, episode):
+        spatial_observe(episode)
+
+    def failure(self, episode):
+        return spatial_failure(episode)
+
+    def chance(self, info):
+        return 1 / len(PAD_XY)

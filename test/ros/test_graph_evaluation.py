@@ -1,0 +1,42 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""eval --mode ros: the real processes in real time. A checkpoint drives one short episode end
+to end through policy_node, and the two modes agree seed by seed."""
+import json
+
+import pytest
+
+from remem_vla_ros.cli.main import main
+from remem_vla_ros.sim.evaluation import evaluate
+from tiny_checkpoint import tiny_checkpoint
+
+
+def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    out = tmp_path / 'ros.json'
+    assert main(['eval', '--checkpoint', str(checkpoint), '--task', 'visual', '--mode', 'ros',
+                 '--episodes', '1', '--max-duration', '3', '--json', str(out),
+                 '--no-progress']) == 0
+    result = json.loads(out.read_text())
+    assert result['mode'] == 'ros' and result['episodes'] == 1
+    outcome = result['outcomes'][0]
+    # A random policy near HOME touches nothing in 3 s; the scene said so on ~/task_state.
+    assert outcome['success'] is False and outcome['cause'] == 'no coloured block touched'
+    # policy_node drove it: about 10 chunks a second (DDS may drop one at the edges).
+    assert 20 <= outcome['policy_chunks'] <= 32
+    assert result['chance'] == pytest.approx(1 / 3, abs=1e-4)
+    assert (tmp_path / 'ros.png').stat().st_size > 0
+
+
+def test_ros_and_fast_mode_agree_seed_by_seed(tmp_path):
+    """The memoryless oracle (its guesses fixed by the seed) through the real processes in
+    real time, and through the core classes on a simulated clock: the same outcomes."""
+    options = {'delay_s': 0.5}
+    ros = main(['eval', '--policy', 'memoryless-oracle', '--task', 'visual', '--mode', 'ros',
+                '--episodes', '3', '--task-option', 'delay_s=0.5', '--json',
+                str(tmp_path / 'ros.json'), '--no-progress'])
+    assert ros == 0
+    ros = json.loads((tmp_path / 'ros.json').read_text())
+    fast = evaluate('visual', 3, 'memoryless-oracle', options=options, progress=False)
+    assert [(o['success'], o['cause']) for o in ros['outcomes']] == \
+        [(o['success'], o['cause']) for o in fast['outcomes']]
