@@ -23,6 +23,7 @@ policy_node:
       command_topic: /gripper_controller/commands
       joint_name: robotiq_85_left_knuckle_joint
       closed_threshold_rad: 0.4
+      state_hysteresis_rad: 0.1
       command_threshold: 0.5
       command_hysteresis: 0.2
     rate_hz: 0.0

@@ -37,6 +37,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from remem_vla_ros.bag.images import ImageError, decode, square_resize
 from remem_vla_ros.control.controller import ControllerConfig, PolicyController, TickInputs
+from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.control.safety import SafetyConfig
 from remem_vla_ros.control.smoothing import SmoothingConfig, Trajectory
 from remem_vla_ros.ros.conversions import joints_from_msg, seconds_to_duration
@@ -70,6 +71,10 @@ PARAMETERS = (
                   'gripper joint in joint_states (the model\'s gripper state input)'),
     ParameterSpec('gripper.closed_threshold_rad', 0.4,
                   'gripper joint above this reads as closed (as bag2dataset\'s profile)',
+                  min_value=0.0, max_value=10.0),
+    ParameterSpec('gripper.state_hysteresis_rad', 0.1,
+                  'band around the threshold where the read state does not change (as '
+                  'bag2dataset\'s profile: the model sees the gripper as in training)',
                   min_value=0.0, max_value=10.0),
     ParameterSpec('gripper.command_threshold', 0.5, 'chunk gripper value above which to close',
                   min_value=0.0, max_value=1.0),
@@ -247,6 +252,8 @@ class PolicyNode(Node):
         self.lock = threading.Lock()        # runner + controller, across timer and services
         self.cameras = {n: _Latest() for n in values['cameras.names']}
         self.joint_state = _Latest()
+        self.gripper_state = Hysteresis(values['gripper.closed_threshold_rad'],
+                                        values['gripper.state_hysteresis_rad'], closed=None)
         self.pending_instruction: str | None = None
         for name, topic, transport in zip(values['cameras.names'], values['cameras.topics'],
                                           values['cameras.transports']):
@@ -327,7 +334,7 @@ class PolicyNode(Node):
             self.get_logger().error('non-finite joint positions ignored',
                                     throttle_duration_sec=5.0)
             return
-        gripper = float(gripper_rad > self.values['gripper.closed_threshold_rad'])
+        gripper = self.gripper_state(gripper_rad)
         self.joint_state.set((q, gripper))
 
     def _on_instruction(self, msg: String) -> None:

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from remem_vla_ros.bag.profile import GripperSource
+from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
 from remem_vla_ros.sim.scene import Scene
 from remem_vla_ros.sim.tasks import Expert, expert_command, make_episode
@@ -89,11 +91,13 @@ class _CheckpointPolicy:
                                            runner.infer, runner.rollback)
         self.controller.enabled = True
         self.duration = duration_s
+        defaults = GripperSource()            # read the finger joint as bag2dataset does
+        self.gripper_state = Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
 
     def act(self, t: float, arm: MockArm, state) -> None:
         from remem_vla_ros.control.controller import TickInputs
         frames = self.scene.frames()
-        gripper = float(state.positions[6] > 0.4)
+        gripper = self.gripper_state(float(state.positions[6]))
         result = self.controller.tick(TickInputs(
             now=t, images=frames, ages_s={**{n: 0.0 for n in frames}, 'joint_states': 0.0},
             joint_positions=state.positions[:6], state=np.append(state.positions[:6], gripper)))

@@ -66,3 +66,14 @@ def test_defaults_declare_and_adapt_to_the_core_config(context):
 def test_invalid_values_name_the_parameter(context, overrides, message):
     with pytest.raises(ParameterError, match=message.replace('[', r'\[')):
         declare(context, overrides)
+
+
+def test_policy_node_reads_the_gripper_as_bag2dataset_does():
+    """The model's gripper state input at deployment is binarised with the threshold and
+    hysteresis the training data was (bag2dataset's default profile)."""
+    from remem_vla_ros.bag.profile import load_profile
+    defaults = {spec.name: spec.default for spec in policy_node.PARAMETERS}
+    gripper = load_profile().gripper
+    assert defaults['gripper.joint_name'] == gripper.joint
+    assert defaults['gripper.closed_threshold_rad'] == gripper.threshold
+    assert defaults['gripper.state_hysteresis_rad'] == gripper.hysteresis
