@@ -65,7 +65,6 @@ def _gen_demos(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from remem_vla_ros.ros.demo_recorder import generate
     from remem_vla_ros.sim.tasks import make_episode
     options = _task_options(args, 'gen-demos')
     if options is None:
@@ -75,8 +74,14 @@ def _gen_demos(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f'remem-vla gen-demos: {error}', file=sys.stderr)
         return 2
-    results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
-                       log_dir=Path(args.out), progress=not args.no_progress)
+    if args.mode == 'fast':
+        from remem_vla_ros.sim.fast_demos import record_demos
+        results = record_demos(args.task, args.episodes, Path(args.out), args.seed, options,
+                               progress=not args.no_progress)
+    else:
+        from remem_vla_ros.ros.demo_recorder import generate
+        results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
+                           log_dir=Path(args.out), progress=not args.no_progress)
     succeeded = sum(r['success'] for r in results)
     print(json.dumps({'task': args.task, 'episodes': len(results), 'expert_success': succeeded,
                       'out': args.out}))
@@ -112,6 +117,23 @@ def _eval(args: argparse.Namespace) -> int:
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
     print(json.dumps({k: result[k] for k in ('task', 'policy', 'mode', 'episodes',
                                              'success_rate', 'ci95', 'chance')}))
+    return 0
+
+
+def _ablation(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from remem_vla_ros.experiments.ablation import run
+    try:
+        summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,
+                      args.eval_episodes, args.ros_episodes, args.train_option,
+                      progress=not args.no_progress)
+    except (RuntimeError, ValueError) as error:
+        print(f'remem-vla ablation: {error}', file=sys.stderr)
+        return 1
+    print((Path(args.out) / 'table.md').read_text())
+    print(json.dumps({k: summary[k] for k in ('total_seconds', 'train_seconds')}))
     return 0
 
 
@@ -214,11 +236,16 @@ def build_parser() -> argparse.ArgumentParser:
                     'arm through the UR controller topics, and record cameras (30 Hz), '
                     '/joint_states (125 Hz), gripper commands and the instruction into one MCAP '
                     'bag per episode, in real time. bag2dataset converts them with its default '
-                    'profile. Exit status 1 if the expert failed an episode.')
+                    'profile. Exit status 1 if the expert failed an episode. --mode fast '
+                    'records the same topics and rates on a simulated clock in-process '
+                    '(cameras as JPEG CompressedImage), about 10x faster than real time.')
     demos.add_argument('--task', required=True, choices=TASKS, help='memory task')
     demos.add_argument('--episodes', type=int, required=True, help='number of episodes')
     demos.add_argument('--out', required=True, help='directory for the bags')
     demos.add_argument('--seed', type=int, default=0, help='seed of the first episode (0)')
+    demos.add_argument('--mode', default='ros', choices=('ros', 'fast'),
+                       help='ros: through the real nodes in real time (default); fast: the '
+                       'same core classes on a simulated clock')
     demos.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
                        help='task parameter, repeatable (e.g. start_pad=left); '
                        'unset ones are drawn from the seed. ' + options_help)
@@ -254,6 +281,34 @@ def build_parser() -> argparse.ArgumentParser:
                           'plot next to it, .png)')
     evaluate.add_argument('--no-progress', action='store_true', help='no progress bar')
     evaluate.set_defaults(func=_eval)
+
+    from remem_vla_ros.experiments.ablation import VARIANTS
+    ablation = sub.add_parser(
+        'ablation', help='the paper\'s memory ablation on the simulated tasks, from nothing',
+        description='Record expert demos of every task (simulated clock), convert them with '
+                    'bag2dataset, train the tiny preset jointly on all tasks once per variant, '
+                    'and evaluate each closed loop on unseen seeds (fast mode; the first '
+                    'variant also in ros mode). Writes OUT/results.json, OUT/table.md and '
+                    'OUT/ablation.png; rerunning with the same OUT resumes. Variants: '
+                    + ', '.join(VARIANTS) + ' (dual-bX: the b sweep, evaluated on '
+                    'long_horizon only).')
+    ablation.add_argument('--out', required=True, help='experiment directory')
+    ablation.add_argument('--tasks', nargs='+', default=list(TASKS), choices=TASKS,
+                          metavar='TASK', help='tasks (default: all six)')
+    ablation.add_argument('--variants', nargs='+', default=['dual', 'none', 'frame', 'chunk',
+                                                            'dual-ema-anchor', 'dual-no-pop'],
+                          metavar='VARIANT', help='variants, trained in this order (default: '
+                          'dual none frame chunk dual-ema-anchor dual-no-pop)')
+    ablation.add_argument('--demos', type=int, default=100, help='demos per task (100)')
+    ablation.add_argument('--steps', type=int, default=20000, help='training steps (20000)')
+    ablation.add_argument('--eval-episodes', type=int, default=100,
+                          help='fast-mode episodes per task and variant (100)')
+    ablation.add_argument('--ros-episodes', type=int, default=5,
+                          help='ros-mode episodes per task, first variant (5; 0 for none)')
+    ablation.add_argument('--train-option', action='append', default=[], metavar='KEY=VALUE',
+                          help='extra training override for every variant, repeatable')
+    ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
+    ablation.set_defaults(func=_ablation)
 
     docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
     docs.add_argument('--write', default='README.md', help='file to update (default README.md)')

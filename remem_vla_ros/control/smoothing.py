@@ -14,7 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
+from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, Ruckig,
+                    RuckigError)
 
 
 class SmoothingError(RuntimeError):
@@ -129,9 +130,11 @@ def smooth(reference_t: np.ndarray, reference_q: np.ndarray, start: JointMotion,
     look = np.arange(1, steps + 1) * dt + config.lookahead_s
     tracking = look < end
     targets = np.stack([np.interp(look, reference_t, reference_q[:, j]) for j in range(dofs)], 1)
+    # Reference velocities a little inside the limit: at exactly the limit ruckig has no margin
+    # and was seen to fail (RuckigError "error in step 2") in closed loop.
     velocities = np.clip(np.stack([np.interp(look, reference_t, ref_v[:, j])
                                    for j in range(dofs)], 1),
-                         -config.max_velocity, config.max_velocity)
+                         -0.95 * config.max_velocity, 0.95 * config.max_velocity)
     targets[~tracking] = reference_q[-1]
     velocities[~tracking] = 0.0
     ts, qs, qds, qdds = [], [], [], []
@@ -143,7 +146,7 @@ def smooth(reference_t: np.ndarray, reference_q: np.ndarray, start: JointMotion,
         inp.target_acceleration = [0.0] * dofs
         try:
             result = otg.update(inp, out)
-        except RuntimeError as error:     # RuckigError
+        except (RuckigError, RuntimeError) as error:     # RuckigError is no RuntimeError
             raise SmoothingError(f'ruckig failed toward {np.round(target, 4)}: {error}') from None
         if result not in (Result.Working, Result.Finished):
             raise SmoothingError(f'ruckig failed ({result}) toward {np.round(target, 4)}')

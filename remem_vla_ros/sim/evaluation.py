@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -112,8 +112,13 @@ class _CheckpointPolicy:
 
 def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | None = None,
                 runner=None, kinematics: UR5Kinematics | None = None,
-                max_duration_s: float | None = None) -> Outcome:
-    """One closed-loop episode in fast mode."""
+                max_duration_s: float | None = None,
+                observer: Callable[[float, Any, Scene], None] | None = None) -> Outcome:
+    """One closed-loop episode in fast mode.
+
+    :param observer: called after every control step with (time, the arm's state, the scene),
+        e.g. to record the episode as a bag (sim/fast_demos.py).
+    """
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
     arm = MockArm(MockArmConfig())
@@ -134,6 +139,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 actor.act(t, arm, state)
         state = arm.step(t)
         scene.update(state.positions[:6], float(state.positions[6]), 1.0 / CONTROL_HZ)
+        if observer is not None:
+            observer(t, state, scene)
     final = scene.state()
     return Outcome(seed, final['success'], final['cause'], actor.duration, final)
 

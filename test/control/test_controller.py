@@ -161,3 +161,21 @@ def test_holding_never_commands_a_jump(reason):
     result = controller.tick(inputs(0.05, camera_age=9.0 if reason == 'stale' else 0.0))
     # The braking trajectory starts from the motion the arm was commanded at that moment.
     assert np.abs(result.trajectory.q[0] - result.trajectory.start.q).max() < 0.05
+
+
+def test_a_ruckig_failure_holds_instead_of_raising(monkeypatch):
+    """ruckig raises RuckigError (not a RuntimeError) on some inputs; the tick must hold, as
+    for any other smoothing failure, and command nothing new."""
+    import ruckig
+
+    from remem_vla_ros.control import smoothing
+
+    class Failing(ruckig.Ruckig):
+        def update(self, inp, out):
+            raise ruckig.RuckigError('error in step 2 in dof: 3')
+
+    controller, model = make()
+    monkeypatch.setattr(smoothing, 'Ruckig', Failing)
+    result = controller.tick(inputs(0.0))
+    assert result.hold == 'smoothing_failed' and result.trajectory is None
+    assert controller.counters['hold.smoothing_failed'] == 1

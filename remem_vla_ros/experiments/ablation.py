@@ -1,0 +1,203 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The paper's memory ablation on the simulated tasks, from nothing (``remem-vla ablation``).
+
+1. demos: the scripted expert on every task, recorded as MCAP bags on the simulated clock
+   (sim/fast_demos.py: the topics and rates gen-demos records through the real nodes);
+2. one dataset: bag2dataset with its default profile over all tasks' bags;
+3. training: the tiny preset jointly on all tasks, once per variant (same seed, data, steps;
+   the total number of memory queries is the preset's in every variant);
+4. evaluation: closed loop in fast mode on seeds no demo used, per variant and task; and a
+   subset in ros mode (the real processes) for the first variant;
+5. OUT/results.json, OUT/table.md (the table for BENCHMARKS.md) and OUT/ablation.png.
+
+Every stage skips what a previous run of the same OUT already finished, so an interrupted run
+resumes where it stopped.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+VARIANTS: dict[str, dict[str, Any]] = {
+    'dual': {},                                            # the paper's full model
+    'none': {'memory.levels': 'none'},                     # no recurrent queries
+    'frame': {'memory.levels': 'frame'},                   # frame level only
+    'chunk': {'memory.levels': 'chunk'},                   # chunk level only
+    'dual-ema-anchor': {'memory.propagation': 'ema_anchor'},   # the other EMA reading
+    'dual-no-pop': {'image_head.enabled': 'false'},        # no Past Observation Prediction
+    **{f'dual-b{b:g}': {'memory.frame_beta': b, 'memory.chunk_beta': b}
+       for b in (0.0, 0.3, 0.7, 0.9, 1.0)},                # the b sweep (0.5 is 'dual')
+}
+EVAL_SEED = 100_000       # evaluation seeds start here; demos use 0, 1, ...
+# config/train/tiny.yaml's recipe (spelled out: an installed package has no config/ beside it).
+TRAIN_RECIPE = ['model_preset=tiny', 'batch_size=8', 'lr=3e-4', 'lr_min=1e-6',
+                'warmup_steps=50', 'weight_decay=0.01', 'grad_clip=1.0', 'seed=0',
+                'log_every=50', 'checkpoint_every=1000']
+
+
+def _stage(path: Path) -> bool:
+    return (path / 'done.json').is_file()
+
+
+def _done(path: Path, info: dict[str, Any]) -> None:
+    (path / 'done.json').write_text(json.dumps(info, indent=2) + '\n')
+
+
+def record(out: Path, tasks: list[str], demos: int, progress: bool) -> None:
+    from remem_vla_ros.sim.fast_demos import record_demos
+    for task in tasks:
+        path = out / 'bags' / task
+        if _stage(path):
+            continue
+        start = time.monotonic()
+        results = record_demos(task, demos, path, seed=0, progress=progress)
+        failed = [r for r in results if not r['success']]
+        if failed:
+            raise RuntimeError(f'the {task} expert failed {len(failed)} demos: {failed[:3]}')
+        _done(path, {'demos': demos, 'seconds': round(time.monotonic() - start, 1)})
+
+
+def convert(out: Path, tasks: list[str], progress: bool) -> Path:
+    from remem_vla_ros.bag.converter import convert as bag2dataset
+    from remem_vla_ros.bag.profile import load_profile
+    dataset = out / 'dataset'
+    if not (dataset / 'meta' / 'info.json').is_file():
+        bag2dataset([out / 'bags' / t for t in tasks], dataset, load_profile(), workers=2,
+                    progress=progress)
+    return dataset
+
+
+def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[str]) -> Path:
+    from remem_vla_ros.cli.train import main as train_main
+    run = out / 'runs' / variant
+    if _stage(run):
+        return run
+    start = time.monotonic()
+    args = [*TRAIN_RECIPE, f'dataset={dataset}', f'out={run}', f'steps={steps}',
+            *[f'model.{k}={v}' for k, v in VARIANTS[variant].items()], *overrides]
+    if (run / 'checkpoints').is_dir():
+        args.append('resume=true')
+    if train_main(args, prog=f'ablation train {variant}') != 0:
+        raise RuntimeError(f'training {variant} failed')
+    _done(run, {'steps': steps, 'seconds': round(time.monotonic() - start, 1), 'args': args})
+    return run
+
+
+def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode: str,
+             progress: bool) -> dict[str, Any]:
+    path = out / 'eval' / mode / variant / f'{task}.json'
+    if path.is_file():
+        return json.loads(path.read_text())
+    start = time.monotonic()
+    if mode == 'ros':
+        from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run_eval
+    else:
+        from remem_vla_ros.sim.evaluation import evaluate as run_eval
+    result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, checkpoint=str(run),
+                      progress=progress)
+    result['seconds'] = round(time.monotonic() - start, 1)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2) + '\n')
+    return result
+
+
+def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str) -> str:
+    """Markdown: success % (95 % interval) per variant and task, and the average."""
+    lines = [f'| variant ({mode}) | ' + ' | '.join(tasks) + ' | average |',
+             '|---|' + '---|' * (len(tasks) + 1)]
+    chance = None
+    for variant, per_task in results.items():
+        cells, rates = [], []
+        for task in tasks:
+            r = per_task.get(task)
+            if r is None:
+                cells.append('-')
+                continue
+            rates.append(r['success_rate'])
+            low, high = r['ci95']
+            cells.append(f'{100 * r["success_rate"]:.0f} ({100 * low:.0f}-{100 * high:.0f}), '
+                         f'n={r["episodes"]}')
+            chance = chance or {}
+            chance[task] = r['chance']
+        average = f'{100 * sum(rates) / len(rates):.1f}' if rates else '-'
+        lines.append(f'| {variant} | ' + ' | '.join(cells) + f' | {average} |')
+    if chance:
+        lines.append('| chance | ' + ' | '.join(f'{100 * chance.get(t, 0):.0f}' for t in tasks)
+                     + f' | {100 * sum(chance.values()) / len(chance):.1f} |')
+    return '\n'.join(lines)
+
+
+def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(2 + 1.6 * len(tasks), 3.5))
+    width = 0.8 / max(len(results), 1)
+    for i, (variant, per_task) in enumerate(results.items()):
+        rates = [per_task[t]['success_rate'] if t in per_task else np.nan for t in tasks]
+        err = [[r - per_task[t]['ci95'][0], per_task[t]['ci95'][1] - r] if t in per_task
+               else [0, 0] for t, r in zip(tasks, rates)]
+        ax.bar(np.arange(len(tasks)) + i * width, rates, width, yerr=np.array(err).T,
+               capsize=2, label=variant)
+    for j, t in enumerate(tasks):
+        chance = next((p[t]['chance'] for p in results.values() if t in p), None)
+        if chance is not None:
+            ax.hlines(chance, j - 0.1, j + 0.9, colors='k', linestyles='dotted')
+    ax.set_xticks(np.arange(len(tasks)) + 0.4 - width / 2, tasks)
+    ax.set_ylim(0, 1)
+    ax.set_ylabel('success (dotted: chance)')
+    ax.legend(fontsize=7, ncol=3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
+        eval_episodes: int, ros_episodes: int, train_overrides: list[str],
+        progress: bool = True) -> dict[str, Any]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        raise ValueError(f'unknown variant(s) {unknown}; known: {list(VARIANTS)}')
+    started = time.monotonic()
+    record(out, tasks, demos, progress)
+    dataset = convert(out, tasks, progress)
+    results: dict[str, dict[str, dict]] = {'fast': {}, 'ros': {}}
+    timings: dict[str, float] = {}
+    for variant in variants:
+        run_dir = train(out, dataset, variant, steps, train_overrides)
+        timings[variant] = json.loads((run_dir / 'done.json').read_text())['seconds']
+        # The b sweep is the paper's long-horizon check; the rest run on every task.
+        variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
+            'long_horizon' in tasks else tasks
+        results['fast'][variant] = {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast',
+                                                progress) for t in variant_tasks}
+    if ros_episodes and variants:
+        run_dir = out / 'runs' / variants[0]
+        results['ros'][variants[0]] = {t: evaluate(out, run_dir, variants[0], t, ros_episodes,
+                                                   'ros', progress) for t in tasks}
+    summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
+               'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
+               'train_overrides': train_overrides, 'train_seconds': timings,
+               'total_seconds': round(time.monotonic() - started, 1),
+               'machine': f'{platform.machine()}, {platform.processor() or "cpu"}, '
+                          f'{_cores()} cores', 'results': results}
+    (out / 'results.json').write_text(json.dumps(summary, indent=2) + '\n')
+    text = table(results['fast'], tasks, 'fast')
+    if results['ros']:
+        text += '\n\n' + table(results['ros'], tasks, 'ros')
+    (out / 'table.md').write_text(text + '\n')
+    plot(results['fast'], tasks, out / 'ablation.png')
+    return summary
+
+
+def _cores() -> int:
+    import os
+    return len(os.sched_getaffinity(0))

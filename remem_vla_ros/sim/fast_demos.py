@@ -1,0 +1,106 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Expert demos recorded on the simulated clock: the same bag gen-demos records through the
+real nodes, faster than real time.
+
+The expert streams 1 s trajectories at 10 Hz into the mock arm's JTC emulation (125 Hz), exactly
+as in fast-mode evaluation; every control step's joint state goes into the bag as
+/joint_states (125 Hz), and both cameras are rendered at 30 Hz, stamped at capture and
+received 30 ms later, as JPEG CompressedImage (quality 95, what bag2dataset stores, so it
+passes them through without re-encoding; raw 256x256 frames at 30 Hz would take 2 GB per
+long-horizon demo). The instruction goes on /instruction. bag2dataset converts the bags with
+its default profile.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from remem_vla_ros.sim.evaluation import run_episode
+from remem_vla_ros.sim.tasks import make_episode
+from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
+
+CAMERA_HZ = 30.0
+CAMERA_LATENCY_S = 0.03
+JPEG_QUALITY = 95
+CAMERA_TOPICS = {'wrist': '/wrist_camera/color/image_raw',
+                 'third_person': '/third_person_camera/color/image_raw'}
+GRIPPER_JOINT = 'robotiq_85_left_knuckle_joint'
+START_NS = 1_700_000_000_000_000_000
+
+
+class _BagEvents:
+    """What a recorder would have received, as (receive ns, topic, msgtype, message)."""
+
+    def __init__(self, typestore) -> None:
+        self.types = typestore.types
+        self.events: list[tuple[int, str, str, Any]] = []
+        self.next_frame = 0
+
+    def _header(self, ns: int):
+        return self.types['std_msgs/msg/Header'](stamp=self.types['builtin_interfaces/msg/Time'](
+            sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id='')
+
+    def __call__(self, t: float, state, scene) -> None:
+        ns = START_NS + int(round(t * 1e9))
+        self.events.append((ns + 1_000_000, '/joint_states', 'sensor_msgs/msg/JointState',
+                            self.types['sensor_msgs/msg/JointState'](
+                                header=self._header(ns), name=[*UR_JOINT_NAMES, GRIPPER_JOINT],
+                                position=np.asarray(state.positions, dtype=np.float64),
+                                velocity=np.zeros(7), effort=np.zeros(7))))
+        if t + 1e-9 >= self.next_frame / CAMERA_HZ:
+            self.next_frame += 1
+            receive = ns + int(CAMERA_LATENCY_S * 1e9)
+            for name, rgb in scene.frames().items():
+                ok, jpeg = cv2.imencode('.jpg', cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
+                                        [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+                self.events.append((receive, CAMERA_TOPICS[name],
+                                    'sensor_msgs/msg/CompressedImage',
+                                    self.types['sensor_msgs/msg/CompressedImage'](
+                                        header=self._header(ns), format='jpeg',
+                                        data=np.frombuffer(jpeg.tobytes(), np.uint8))))
+
+
+def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None = None,
+                kinematics: UR5Kinematics | None = None) -> dict[str, Any]:
+    """One expert episode as an MCAP bag at ``path``. :return: its summary (success, cause)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    events = _BagEvents(typestore)
+    instruction = make_episode(task, seed, **(options or {})).instruction
+    events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
+                          typestore.types['std_msgs/msg/String'](data=instruction)))
+    outcome = run_episode(task, seed, 'expert', options, kinematics=kinematics, observer=events)
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {}
+        for receive, topic, msgtype, msg in sorted(events.events, key=lambda e: e[0]):
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, msgtype, typestore=typestore)
+            writer.write(connections[topic], receive, typestore.serialize_cdr(msg, msgtype))
+    (path / 'instruction.txt').write_text(instruction + '\n')
+    return {'bag': str(path), 'task': task, 'seed': seed, 'success': outcome.success,
+            'cause': outcome.cause, 'camera_frames': events.next_frame,
+            'duration_s': round(outcome.duration_s, 2)}
+
+
+def record_demos(task: str, episodes: int, out: Path, seed: int = 0,
+                 options: dict[str, Any] | None = None, progress: bool = True
+                 ) -> list[dict[str, Any]]:
+    """``episodes`` demos with consecutive seeds into ``out``/episode_NNNN; a summary in
+    ``out``/gen_demos.json (the same shape as gen-demos')."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    kinematics = UR5Kinematics()
+    results = [record_demo(task, seed + e, out / f'episode_{e:04d}', options, kinematics)
+               for e in tqdm(range(episodes), desc=f'gen-demos {task} (fast)',
+                             disable=not progress)]
+    (out / 'gen_demos.json').write_text(json.dumps(results, indent=2))
+    return results

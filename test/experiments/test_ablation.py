@@ -1,0 +1,39 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""remem-vla ablation end to end at a toy scale: demos, one dataset, a training run per
+variant, closed-loop evaluation, the table; and a rerun resumes instead of redoing."""
+import json
+
+from remem_vla_ros.cli.main import main
+
+
+def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
+    args = ['ablation', '--out', str(tmp_path / 'x'), '--tasks', 'visual', 'temporal',
+            '--variants', 'dual', 'none', '--demos', '2', '--steps', '4', '--eval-episodes',
+            '1', '--ros-episodes', '0', '--train-option', 'batch_size=2',
+            '--train-option', 'model.action_head.sample_steps=2', '--no-progress']
+    assert main(args) == 0
+    summary = json.loads((tmp_path / 'x/results.json').read_text())
+    fast = summary['results']['fast']
+    assert set(fast) == {'dual', 'none'} and set(fast['dual']) == {'visual', 'temporal'}
+    assert fast['none']['visual']['episodes'] == 1
+    # Evaluation seeds are not the demos' seeds.
+    assert fast['dual']['visual']['outcomes'][0]['seed'] >= 100_000
+    # The two variants differ in the model they trained.
+    configs = [json.loads((tmp_path / f'x/runs/{v}/config.json').read_text())
+               for v in ('dual', 'none')]
+    assert configs[0] != configs[1]
+    table = (tmp_path / 'x/table.md').read_text()
+    assert '| dual |' in table and '| none |' in table and '| chance |' in table
+    assert (tmp_path / 'x/ablation.png').stat().st_size > 0
+    # A rerun finds every stage done: nothing is trained or evaluated again.
+    before = (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns
+    assert main(args) == 0
+    assert (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns == before
+
+
+def test_an_unknown_variant_is_a_clear_error(tmp_path, capsys):
+    assert main(['ablation', '--out', str(tmp_path / 'y'), '--variants', 'triple',
+                 '--no-progress']) == 1
+    assert "unknown variant(s) ['triple']" in capsys.readouterr().err
+    assert not (tmp_path / 'y/bags').exists()
