@@ -12,7 +12,11 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Random(os.getpid()).randint(1, 100))')
 export PYTHONUNBUFFERED := 1
 
-.PHONY: venv demo test bench bench-model bench-bag2dataset bench-gpu docs clean
+# The recipe of the committed checkpoint (checkpoints/tiny-memory-dual/RECIPE.md).
+ABLATION_ARGS ?= --variants dual none frame chunk --demos 40 --steps 8000 --eval-episodes 10 \
+	--ros-episodes 1 --train-option model.use_state=true
+
+.PHONY: venv demo arm-demo ablation test bench bench-model bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -23,8 +27,17 @@ $(STAMP): setup.py
 	$(PY) -m pip install --quiet --disable-pip-version-check --use-pep517 -e '.[ros-pypi,test]'
 	touch $@
 
+# The closed-loop memory demo through the real ROS graph, with the committed checkpoint.
 demo: $(STAMP)
-	$(VENV)/bin/remem-vla demo
+	$(VENV)/bin/remem-vla demo --out demo
+
+# The mock arm alone, driven by a scripted trajectory stream.
+arm-demo: $(STAMP)
+	$(VENV)/bin/remem-vla arm-demo
+
+# The memory ablation that trained checkpoints/tiny-memory-dual (see its RECIPE.md).
+ablation: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation $(ABLATION_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test

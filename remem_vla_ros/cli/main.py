@@ -7,9 +7,23 @@ import argparse
 import sys
 
 
-def _demo(args: argparse.Namespace) -> int:
+def _arm_demo(args: argparse.Namespace) -> int:
     from remem_vla_ros.ros.trajectory_demo import run_demo
     return run_demo(duration_s=args.duration, rate_hz=args.rate)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from remem_vla_ros.experiments.memory_demo import run_demo
+    try:
+        results = run_demo(args.checkpoint, args.tasks, Path(args.out), args.episodes,
+                           progress=not args.no_progress)
+    except FileNotFoundError as error:
+        print(f'remem-vla demo: {error}', file=sys.stderr)
+        return 2
+    print(f'plot: {Path(args.out) / "demo.png"}, strips: {Path(args.out) / "strips"}/')
+    return 0 if results else 1
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -137,6 +151,21 @@ def _ablation(args: argparse.Namespace) -> int:
     return 0
 
 
+def _inspect(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from remem_vla_ros.experiments.inspect_memory import inspect
+    options = _task_options(args, 'inspect')
+    if options is None:
+        return 2
+    report = inspect(args.checkpoint, args.task, args.seed, Path(args.out), options,
+                     args.max_duration)
+    print(json.dumps({k: report.get(k) for k in ('task', 'seed', 'success', 'cause',
+                                                 'pop_mean_abs_error')}))
+    return 0
+
+
 def _docs(args: argparse.Namespace) -> int:
     from remem_vla_ros.cli.docs import update_readme
     return update_readme(args.write, check=args.check)
@@ -150,14 +179,31 @@ def build_parser() -> argparse.ArgumentParser:
         description='ReMem-VLA on a UR5 with ROS 2 Jazzy: tools around the policy.')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
 
+    from remem_vla_ros.experiments.memory_demo import DEFAULT_CHECKPOINT
     demo = sub.add_parser(
-        'demo', help='run the closed-loop demo',
+        'demo', help='the closed-loop memory demo through the real ROS graph',
+        description='Start mock_arm_node, sim_scene_node and policy_node (with the committed '
+                    'small checkpoint) in a private ROS domain on loopback, run one episode '
+                    'of each memory task in real time, print success per task, and write '
+                    'OUT/demo.png and an image strip per episode in OUT/strips/.')
+    demo.add_argument('--checkpoint', default=DEFAULT_CHECKPOINT,
+                      help=f'checkpoint directory (default {DEFAULT_CHECKPOINT})')
+    demo.add_argument('--tasks', nargs='+', default=list(TASKS), choices=TASKS,
+                      metavar='TASK', help='tasks (default: all six)')
+    demo.add_argument('--episodes', type=int, default=1, help='episodes per task (1)')
+    demo.add_argument('--out', default='demo', help='output directory (demo)')
+    demo.add_argument('--no-progress', action='store_true', help='no progress bars')
+    demo.set_defaults(func=_demo)
+
+    arm_demo = sub.add_parser(
+        'arm-demo', help='drive the mock UR5 with a scripted trajectory stream',
         description='Start mock_arm_node, drive it with a scripted 10 Hz trajectory client and '
                     'print tracking error and rates. Runs in a private ROS domain on loopback.')
-    demo.add_argument('--duration', type=float, default=8.0, help='seconds of motion (default 8)')
-    demo.add_argument('--rate', type=float, default=125.0,
-                      help='mock arm control rate, Hz (default 125)')
-    demo.set_defaults(func=_demo)
+    arm_demo.add_argument('--duration', type=float, default=8.0,
+                          help='seconds of motion (default 8)')
+    arm_demo.add_argument('--rate', type=float, default=125.0,
+                          help='mock arm control rate, Hz (default 125)')
+    arm_demo.set_defaults(func=_arm_demo)
 
     bench = sub.add_parser('bench', help='benchmarks that print JSON')
     bench_sub = bench.add_subparsers(dest='benchmark', required=True, metavar='BENCHMARK')
@@ -309,6 +355,22 @@ def build_parser() -> argparse.ArgumentParser:
                           help='extra training override for every variant, repeatable')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
+
+    inspect = sub.add_parser(
+        'inspect', help='plots of what memory does in one closed-loop episode',
+        description='Run one fast-mode episode with the checkpoint and record, per tick, the '
+                    'row norms of both memory levels and how much each tick changed them, and '
+                    'the Past Observation Prediction beside its target. Writes '
+                    'OUT/memory.json, OUT/memory.png and OUT/pop.png.')
+    inspect.add_argument('--checkpoint', required=True, help='checkpoint directory')
+    inspect.add_argument('--task', required=True, choices=TASKS, help='memory task')
+    inspect.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
+    inspect.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
+                         help='task parameter, repeatable')
+    inspect.add_argument('--max-duration', type=float, metavar='S',
+                         help='seconds of episode (default: the demo\'s length)')
+    inspect.add_argument('--out', default='inspect', help='output directory (inspect)')
+    inspect.set_defaults(func=_inspect)
 
     docs = sub.add_parser('docs', help='regenerate the parameter tables in README.md')
     docs.add_argument('--write', default='README.md', help='file to update (default README.md)')

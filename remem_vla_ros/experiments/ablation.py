@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import platform
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -53,6 +54,8 @@ def record(out: Path, tasks: list[str], demos: int, progress: bool) -> None:
         path = out / 'bags' / task
         if _stage(path):
             continue
+        if path.exists():                    # an interrupted recording: start it over
+            shutil.rmtree(path)
         start = time.monotonic()
         results = record_demos(task, demos, path, seed=0, progress=progress)
         failed = [r for r in results if not r['success']]

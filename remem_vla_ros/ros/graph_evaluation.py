@@ -13,39 +13,90 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from remem_vla_ros.ros.sim_graph import SimGraph, STREAM_HZ
 from remem_vla_ros.sim.evaluation import episode_duration, Outcome, summarize, TAIL_S
+from remem_vla_ros.sim.strip import write_strip
 from remem_vla_ros.sim.tasks import Expert, make_episode
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+
+CAMERA_TOPIC = '/third_person_camera/color/image_raw'
+
+
+class _Filmstrip:
+    """Third-person frames as the camera topic delivers them, one every ``period_s`` of the
+    scene's clock, written as one image strip per episode."""
+
+    def __init__(self, graph: SimGraph, period_s: float) -> None:
+        from sensor_msgs.msg import Image
+        self.graph = graph
+        self.period_s = period_s
+        self.latest = None
+        graph.node.create_subscription(Image, CAMERA_TOPIC, self._on_image, 5)
+        self.start()
+
+    def _on_image(self, msg) -> None:
+        self.latest = msg
+
+    def start(self) -> None:
+        self.frames: list[tuple[float, np.ndarray]] = []
+        self.next_s = 0.0
+
+    def __call__(self) -> None:
+        t = self.graph.scene_time()
+        if self.latest is not None and t >= self.next_s:
+            msg = self.latest
+            self.frames.append((t, np.frombuffer(bytes(msg.data), np.uint8).reshape(
+                msg.height, msg.width, 3).copy()))
+            self.next_s += self.period_s
+
+    def write(self, path: Path, title: str) -> None:
+        write_strip(path, self.frames, title)
 
 
 def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  options: dict[str, Any] | None = None, checkpoint: str | None = None,
                  progress: bool = True, max_duration_s: float | None = None,
-                 log_dir: Path | None = None) -> dict[str, Any]:
+                 log_dir: Path | None = None, strips: Path | None = None,
+                 graph: SimGraph | None = None) -> dict[str, Any]:
+    """:param strips: write an image strip of each episode's third-person view here.
+    :param graph: a running SimGraph to use (its policy_node if it has one), e.g. to run
+        several tasks on one set of processes; None starts one for these episodes."""
+    if graph is None:
+        with SimGraph(task, log_dir=log_dir,
+                      checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
+            return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
+                                max_duration_s, log_dir, strips, graph)
     from tqdm import tqdm
 
     options = options or {}
     kinematics = UR5Kinematics()
     outcomes = []
-    with SimGraph(task, log_dir=log_dir,
-                  checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
-        for e in tqdm(range(episodes), desc=f'eval {task} (ros)', disable=not progress):
-            episode_seed = seed + e
-            episode = make_episode(task, episode_seed, policy == 'memoryless-oracle', **options)
-            if policy == 'checkpoint':
-                duration = max_duration_s or episode_duration(task, episode_seed, options,
-                                                              kinematics)
-                graph.start_episode(options, episode_seed, episode.instruction)
-                chunks_before = graph.chunks
-                final = graph.run_policy(duration)
-                chunks = graph.chunks - chunks_before
-            else:
-                chunks = None
-                expert = Expert(episode, kinematics, STREAM_HZ)
-                duration = expert.duration + TAIL_S
-                graph.start_episode(options, episode_seed)
-                final = graph.stream_expert(expert, duration)
-            outcomes.append(Outcome(episode_seed, bool(final['success']), final['cause'],
-                                    duration, final, chunks))
+    graph.task = task
+    film = _Filmstrip(graph, 1.0) if strips is not None else None
+    for e in tqdm(range(episodes), desc=f'eval {task} (ros)', disable=not progress):
+        episode_seed = seed + e
+        episode = make_episode(task, episode_seed, policy == 'memoryless-oracle', **options)
+        if film is not None:
+            film.start()
+        if policy == 'checkpoint':
+            duration = max_duration_s or episode_duration(task, episode_seed, options,
+                                                          kinematics)
+            graph.start_episode(options, episode_seed, episode.instruction)
+            chunks_before = graph.chunks
+            final = graph.run_policy(duration, film)
+            chunks = graph.chunks - chunks_before
+        else:
+            expert = Expert(episode, kinematics, STREAM_HZ)
+            duration = expert.duration + TAIL_S
+            graph.start_episode(options, episode_seed)
+            final = graph.stream_expert(expert, duration, film)
+            chunks = None
+        outcomes.append(Outcome(episode_seed, bool(final['success']), final['cause'],
+                                duration, final, chunks))
+        if film is not None:
+            film.write(Path(strips) / f'{task}_{episode_seed}.png',
+                       f'{task} seed {episode_seed}: '
+                       f'{"success" if final["success"] else final["cause"]}')
     return summarize(task, policy if policy != 'checkpoint' else checkpoint, 'ros', outcomes)

@@ -172,12 +172,17 @@ class SimGraph:
     def scene_time(self) -> float:
         return self.states[-1]['time_s'] if self.states else 0.0
 
-    def run_policy(self, duration_s: float) -> dict[str, Any]:
+    def run_policy(self, duration_s: float, on_spin: Callable[[], None] | None = None
+                   ) -> dict[str, Any]:
         """Let policy_node drive until the scene's clock reaches ``duration_s``; hold then.
         :return: the last task state."""
         self._enable(True)
-        spin_until(self.executor, lambda: self.scene_time() >= duration_s, duration_s + 30,
-                   f'{duration_s:.1f} s of episode')
+
+        def finished() -> bool:
+            if on_spin is not None:
+                on_spin()
+            return self.scene_time() >= duration_s
+        spin_until(self.executor, finished, duration_s + 30, f'{duration_s:.1f} s of episode')
         self._enable(False)
         return self.states[-1]
 

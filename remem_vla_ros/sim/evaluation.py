@@ -82,7 +82,8 @@ class _ExpertPolicy:
 class _CheckpointPolicy:
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
 
-    def __init__(self, runner, scene: Scene, duration_s: float) -> None:
+    def __init__(self, runner, scene: Scene, duration_s: float,
+                 on_tick: Callable[..., None] | None = None) -> None:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
@@ -91,6 +92,7 @@ class _CheckpointPolicy:
                                            runner.infer, runner.rollback)
         self.controller.enabled = True
         self.duration = duration_s
+        self.on_tick = on_tick
         defaults = GripperSource()            # read the finger joint as bag2dataset does
         self.gripper_state = Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
 
@@ -100,7 +102,10 @@ class _CheckpointPolicy:
         gripper = self.gripper_state(float(state.positions[6]))
         result = self.controller.tick(TickInputs(
             now=t, images=frames, ages_s={**{n: 0.0 for n in frames}, 'joint_states': 0.0},
-            joint_positions=state.positions[:6], state=np.append(state.positions[:6], gripper)))
+            joint_positions=state.positions[:6], state=np.append(state.positions[:6], gripper)),
+            want_pop=self.on_tick is not None)
+        if self.on_tick is not None:
+            self.on_tick(t, frames, result, self.runner)
         if result.trajectory is not None:
             # As policy_node publishes it (smoothing.first_point_s default 0.1 s).
             points = [TrajectoryPoint(float(tt), list(q), list(qd), list(qdd))
@@ -113,11 +118,14 @@ class _CheckpointPolicy:
 def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | None = None,
                 runner=None, kinematics: UR5Kinematics | None = None,
                 max_duration_s: float | None = None,
-                observer: Callable[[float, Any, Scene], None] | None = None) -> Outcome:
+                observer: Callable[[float, Any, Scene], None] | None = None,
+                on_tick: Callable[..., None] | None = None) -> Outcome:
     """One closed-loop episode in fast mode.
 
     :param observer: called after every control step with (time, the arm's state, the scene),
         e.g. to record the episode as a bag (sim/fast_demos.py).
+    :param on_tick: checkpoint policies: called after every policy tick with (time, frames,
+        TickResult with the POP image, PolicyRunner), e.g. to inspect memory.
     """
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
@@ -126,13 +134,16 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options)
     else:
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
-            task, seed, options, kinematics))
+            task, seed, options, kinematics), on_tick)
     steps = int(actor.duration * CONTROL_HZ)
-    every = int(CONTROL_HZ / POLICY_HZ)
+    # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
+    # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).
+    next_tick = 0.0
     state = arm.step(0.0)
     for k in range(steps):
         t = k / CONTROL_HZ
-        if k % every == 0:
+        if t + 1e-9 >= next_tick:
+            next_tick += 1.0 / POLICY_HZ
             if isinstance(actor, _ExpertPolicy):
                 actor.act(t, arm)
             else:

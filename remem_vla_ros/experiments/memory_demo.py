@@ -1,0 +1,62 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""``make demo`` / ``remem-vla demo``: the closed loop through the real ROS graph, one episode
+per memory task, with the small checkpoint the ablation trained (checkpoints/, see its
+RECIPE.md).
+
+mock_arm_node, sim_scene_node and policy_node run as processes for the whole demo; each task's
+episode resets them through their services and lets policy_node drive in real time. It prints
+success per task and writes OUT/demo.json, OUT/demo.png (success per task against chance) and
+OUT/strips/<task>_<seed>.png (the third-person view once a second).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+DEFAULT_CHECKPOINT = 'checkpoints/tiny-memory-dual'
+DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's evaluation used
+
+
+def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
+             progress: bool = True) -> dict[str, Any]:
+    from remem_vla_ros.ros.graph_evaluation import evaluate_ros
+    from remem_vla_ros.ros.sim_graph import SimGraph
+
+    out = Path(out)
+    if not (Path(checkpoint) / 'config.json').is_file():
+        raise FileNotFoundError(f'no checkpoint at {checkpoint} (config.json missing): train '
+                                f'one with `remem-vla ablation` or pass --checkpoint DIR')
+    results = {}
+    with SimGraph(tasks[0], log_dir=out / 'logs', checkpoint=checkpoint) as graph:
+        for task in tasks:
+            result = evaluate_ros(task, episodes, 'checkpoint', DEMO_SEED, checkpoint=checkpoint,
+                                  progress=progress, strips=out / 'strips', graph=graph)
+            results[task] = result
+            print(f'{task:>13}: {result["success_rate"]:.0%} success over {episodes} '
+                  f'episode(s) (chance {result["chance"]:.0%})'
+                  + ''.join(f'; {o["cause"]}' for o in result['outcomes'] if o['cause']),
+                  flush=True)
+    (out / 'demo.json').write_text(json.dumps(results, indent=2) + '\n')
+    _plot(results, out / 'demo.png')
+    return results
+
+
+def _plot(results: dict[str, Any], path: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    tasks = list(results)
+    fig, ax = plt.subplots(figsize=(1.4 * len(tasks) + 1, 3))
+    ax.bar(tasks, [results[t]['success_rate'] for t in tasks], color='tab:green',
+           label='success (ros mode)')
+    ax.scatter(tasks, [results[t]['chance'] for t in tasks], color='k', marker='_', s=400,
+               label='chance')
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=8)
+    ax.tick_params(axis='x', labelsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

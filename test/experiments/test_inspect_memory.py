@@ -1,0 +1,23 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""remem-vla inspect: per-tick memory norms and updates at both levels, POP beside its target."""
+import json
+
+from remem_vla_ros.cli.main import main
+from tiny_checkpoint import tiny_checkpoint
+
+
+def test_inspect_shows_both_memory_clocks_and_the_pop_images(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['inspect', '--checkpoint', str(checkpoint), '--task', 'temporal',
+                 '--max-duration', '4', '--out', str(tmp_path / 'out')]) == 0
+    report = json.loads((tmp_path / 'out/memory.json').read_text())
+    ticks = report['ticks']
+    assert len(ticks) == 40 and [t['step'] for t in ticks] == list(range(len(ticks)))
+    # The frame level changes every tick; the chunk level only where a chunk ends (k = 30).
+    assert all(t['frame_update'] > 0 for t in ticks)
+    changed = [t['step'] for t in ticks if t['chunk_update'] > 0]
+    assert changed and all(step % 30 in (0, 29) for step in changed), changed
+    assert report['pop_target'] == 'first' and report['pop_mean_abs_error'] > 0
+    for name in ('memory.png', 'pop.png'):
+        assert (tmp_path / 'out' / name).stat().st_size > 0
