@@ -74,14 +74,16 @@ def convert(out: Path, tasks: list[str], progress: bool) -> Path:
     return dataset
 
 
-def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[str]) -> Path:
+def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[str],
+          progress: bool = True) -> Path:
     from remem_vla_ros.cli.train import main as train_main
     run = out / 'runs' / variant
     if _stage(run):
         return run
     start = time.monotonic()
     args = [*TRAIN_RECIPE, f'dataset={dataset}', f'out={run}', f'steps={steps}',
-            *[f'model.{k}={v}' for k, v in VARIANTS[variant].items()], *overrides]
+            *[f'model.{k}={v}' for k, v in VARIANTS[variant].items()], *overrides,
+            f'progress={str(progress).lower()}']
     if (run / 'checkpoints').is_dir():
         args.append('resume=true')
     if train_main(args, prog=f'ablation train {variant}') != 0:
@@ -175,7 +177,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     results: dict[str, dict[str, dict]] = {'fast': {}, 'ros': {}}
     timings: dict[str, float] = {}
     for variant in variants:
-        run_dir = train(out, dataset, variant, steps, train_overrides)
+        run_dir = train(out, dataset, variant, steps, train_overrides, progress)
         timings[variant] = json.loads((run_dir / 'done.json').read_text())['seconds']
         # The b sweep is the paper's long-horizon check; the rest run on every task.
         variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \

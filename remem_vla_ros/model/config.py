@@ -42,7 +42,7 @@ class BackboneConfig:
     vision_layers: int = 2          # ViT layers (tiny)
     heads: int = 4
     patch_size: int = 16            # tiny ViT patch; Qwen3-VL's is fixed at 16 by its weights
-    max_instruction_bytes: int = 96  # tiny: byte-level instruction, left padded to this
+    max_instruction_bytes: int = 128  # tiny: byte-level instruction, left padded to this
     seed: int = 0                   # seeded init of tiny / random Qwen3-VL weights
     # qwen3vl: weights from a local directory or hub id (from_pretrained); None = random init of
     # the shape named by random_shape (the same code path, offline; used by tests and benchmarks).

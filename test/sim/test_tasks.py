@@ -189,3 +189,11 @@ def test_bad_task_options_are_clear_errors():
         make_episode('temporal', 0, hold_s='2.5')
     with pytest.raises(ValueError, match='order must be one of'):
         make_episode('sequential', 0, order='red,red,green')
+
+
+def test_every_instruction_fits_the_tiny_backbone():
+    from remem_vla_ros.model.config import preset
+    limit = preset('tiny').backbone.max_instruction_bytes
+    for task in TASKS:
+        for seed in range(6):
+            assert len(make_episode(task, seed).instruction.encode()) <= limit, task
