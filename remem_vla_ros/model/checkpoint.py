@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from remem_vla_ros.model.config import ConfigError, PolicyConfig
+from remem_vla_ros.model.config import config_hash, ConfigError, PolicyConfig
 
 FORMAT = 'remem_vla_ros.checkpoint/1'
 CONFIG_FILE = 'config.json'
@@ -84,7 +84,7 @@ class CheckpointInfo:
             if data.get(name) != value:
                 raise CheckpointError(f'{where}: {name} {data.get(name)!r} disagrees with the '
                                       f'model config ({value!r})')
-        if data.get('backbone', {}).get('config_hash') != config.hash():
+        if data.get('backbone', {}).get('config_hash') != config_hash(data['model']):
             raise CheckpointError(f'{where}: backbone.config_hash does not match the model '
                                   f'config (edited by hand?)')
         return info

@@ -159,6 +159,11 @@ class ActionHeadConfig:
     train_steps: int = 100          # DDPM timesteps
     schedule: str = 'squaredcos_cap_v2'
     sample_steps: int = 20          # DDIM steps at inference
+    # Noise draws per training sample: the DDPM loss is averaged over this many (timestep,
+    # noise) pairs for each observation. The backbone and connector run once; only this head
+    # runs n times. 1 is plain DDPM; more gives the head many times the training signal per
+    # step when the batch is small (8 slots on a CPU).
+    noise_samples: int = 1
 
     def __post_init__(self) -> None:
         _check(self.chunk_size >= 1, 'action_head.chunk_size must be >= 1')
@@ -167,6 +172,7 @@ class ActionHeadConfig:
         _check(self.schedule in ('squaredcos_cap_v2', 'linear'),
                f'action_head.schedule must be squaredcos_cap_v2 or linear, got '
                f'{self.schedule!r}')
+        _check(self.noise_samples >= 1, 'action_head.noise_samples must be >= 1')
         _check(1 <= self.sample_steps <= self.train_steps,
                f'action_head.sample_steps must be in [1, train_steps={self.train_steps}], got '
                f'{self.sample_steps}')
@@ -254,8 +260,13 @@ class PolicyConfig:
 
     def hash(self) -> str:
         """A short stable hash of the whole config (checkpoint identity)."""
-        text = json.dumps(self.to_dict(), sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return config_hash(self.to_dict())
+
+
+def config_hash(data: dict[str, Any]) -> str:
+    """The hash of a config as a dict. A checkpoint is checked against the dict it stored, so
+    a field added to the config later (with its default) keeps older checkpoints loadable."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _suggest(name: str, options: Any) -> str:

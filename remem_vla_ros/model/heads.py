@@ -60,7 +60,11 @@ class ActionHead(nn.Module):
 
     def loss(self, actions: torch.Tensor, mask: torch.Tensor, cond: torch.Tensor
              ) -> torch.Tensor:
-        """DDPM loss; actions (B, K, A) in [-1, 1]; mask (B, K) marks real (not padded) steps."""
+        """DDPM loss; actions (B, K, A) in [-1, 1]; mask (B, K) marks real (not padded) steps.
+        Averaged over ``noise_samples`` (timestep, noise) draws per sample."""
+        n = self.config.noise_samples
+        if n > 1:
+            actions, mask, cond = (x.repeat_interleave(n, 0) for x in (actions, mask, cond))
         B = actions.shape[0]
         noise = torch.randn_like(actions)
         t = torch.randint(0, self.schedule.train_steps, (B,), device=actions.device)

@@ -111,3 +111,20 @@ def test_broken_checkpoints_are_clear_errors(tmp_path):
     torch.save(policy.state_dict(), ckpt / 'model.safetensors')
     with pytest.raises(CheckpointError, match='unreadable'):
         load_checkpoint(ckpt)
+
+
+def test_a_checkpoint_from_before_a_new_config_field_still_loads(tmp_path):
+    """An older version saved its config without a field added since (which takes its
+    default): the stored hash is of what was stored, so the checkpoint loads, bit-identical."""
+    from remem_vla_ros.model.config import config_hash
+    policy = trained()
+    ckpt = tmp_path / 'ckpt'
+    save_checkpoint(policy, ckpt, CheckpointInfo(policy.config))
+    data = json.loads((ckpt / 'config.json').read_text())
+    del data['model']['action_head']['noise_samples']          # as an older version wrote it
+    data['backbone']['config_hash'] = config_hash(data['model'])
+    (ckpt / 'config.json').write_text(json.dumps(data))
+    loaded, info = load_checkpoint(ckpt)
+    assert info.config.action_head.noise_samples == 1
+    for name, tensor in policy.state_dict().items():
+        assert torch.equal(tensor, loaded.state_dict()[name]), name

@@ -159,3 +159,21 @@ def test_bad_inputs_are_clear_errors():
         policy.compute_loss(dict(batch, actions=batch['actions'][:, :2]), memory)
     with pytest.raises(ValueError, match='uint8'):
         policy.sample_actions(dict(batch, images=batch['images'].float()), memory)
+
+
+def test_noise_samples_average_the_loss_over_that_many_draws():
+    """noise_samples = n is the plain DDPM loss over each sample repeated n times (each with
+    its own timestep and noise), so it is the same estimator with n times the draws."""
+    from remem_vla_ros.model.config import ActionHeadConfig
+    from remem_vla_ros.model.heads import ActionHead
+    torch.manual_seed(0)
+    repeated = ActionHead(ActionHeadConfig(chunk_size=5, noise_samples=3), 7, 16, None)
+    plain = ActionHead(ActionHeadConfig(chunk_size=5, noise_samples=1), 7, 16, None)
+    plain.load_state_dict(repeated.state_dict())
+    actions, mask = torch.rand(2, 5, 7) * 2 - 1, torch.ones(2, 5, dtype=torch.bool)
+    cond = torch.randn(2, 4, 16)
+    torch.manual_seed(1)
+    a = repeated.loss(actions, mask, repeated.cond_in(cond))
+    torch.manual_seed(1)
+    b = plain.loss(*(x.repeat_interleave(3, 0) for x in (actions, mask, plain.cond_in(cond))))
+    torch.testing.assert_close(a, b)
