@@ -164,6 +164,12 @@ class ActionHeadConfig:
     # runs n times. 1 is plain DDPM; more gives the head many times the training signal per
     # step when the batch is small (8 slots on a CPU).
     noise_samples: int = 1
+    # What the denoiser outputs: 'epsilon' (the noise, DDPM's usual target) or 'sample' (the
+    # clean chunk x0; the loss is then on x0). With epsilon the loss at high noise barely
+    # depends on x0, so a small model trained briefly learns to denoise without learning
+    # what the observation says the chunk should be (measured: samples spread 0.2 rad around
+    # the dataset's mean whatever the state); 'sample' puts the observation in every timestep.
+    prediction: str = 'epsilon'
 
     def __post_init__(self) -> None:
         _check(self.chunk_size >= 1, 'action_head.chunk_size must be >= 1')
@@ -173,6 +179,8 @@ class ActionHeadConfig:
                f'action_head.schedule must be squaredcos_cap_v2 or linear, got '
                f'{self.schedule!r}')
         _check(self.noise_samples >= 1, 'action_head.noise_samples must be >= 1')
+        _check(self.prediction in ('epsilon', 'sample'),
+               f"action_head.prediction must be 'epsilon' or 'sample', got {self.prediction!r}")
         _check(1 <= self.sample_steps <= self.train_steps,
                f'action_head.sample_steps must be in [1, train_steps={self.train_steps}], got '
                f'{self.sample_steps}')

@@ -53,7 +53,7 @@ class ActionHead(nn.Module):
 
     def predict_noise(self, noisy: torch.Tensor, t: torch.Tensor, cond: torch.Tensor
                       ) -> torch.Tensor:
-        """noisy (B, K, A), t (B,) -> predicted epsilon (B, K, A)."""
+        """noisy (B, K, A), t (B,) -> predicted epsilon, or x0 for prediction 'sample'."""
         x = self.action_in(noisy) + self.step_pos
         x = x + self.time_mlp(sinusoid(t, x.shape[-1]))[:, None]
         return self.out(self.norm(self.decoder(x, cond)))
@@ -68,8 +68,9 @@ class ActionHead(nn.Module):
         B = actions.shape[0]
         noise = torch.randn_like(actions)
         t = torch.randint(0, self.schedule.train_steps, (B,), device=actions.device)
+        target = actions if self.config.prediction == 'sample' else noise
         error = (self.predict_noise(self.schedule.add_noise(actions, noise, t), t, cond)
-                 - noise).square().mean(-1)                                       # (B, K)
+                 - target).square().mean(-1)                                      # (B, K)
         weight = mask.float()
         return (error * weight).sum() / weight.sum().clamp(min=1.0)
 
@@ -77,8 +78,16 @@ class ActionHead(nn.Module):
                steps: int | None = None) -> torch.Tensor:
         """A chunk (B, K, A) in [-1, 1] by DDIM."""
         shape = (cond.shape[0], self.config.chunk_size, self.action_dim)
-        return self.schedule.sample(lambda x, t: self.predict_noise(x, t, cond), shape,
-                                    steps or self.config.sample_steps, generator, cond.device)
+        alphas = self.schedule.alphas_cumprod.to(cond.device)
+
+        def noise(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            out = self.predict_noise(x, t, cond)
+            if self.config.prediction == 'epsilon':
+                return out
+            a = alphas[t].view(-1, 1, 1)            # the noise the predicted x0 implies
+            return (x - a.sqrt() * out.clamp(-1, 1)) / (1 - a).sqrt()
+        return self.schedule.sample(noise, shape, steps or self.config.sample_steps, generator,
+                                    cond.device)
 
 
 class PastImageHead(nn.Module):

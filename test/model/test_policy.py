@@ -177,3 +177,21 @@ def test_noise_samples_average_the_loss_over_that_many_draws():
     torch.manual_seed(1)
     b = plain.loss(*(x.repeat_interleave(3, 0) for x in (actions, mask, plain.cond_in(cond))))
     torch.testing.assert_close(a, b)
+
+
+def test_sample_prediction_trains_on_x0_and_samples_what_it_predicts():
+    """prediction='sample': the loss is on the clean chunk, and DDIM with a denoiser that
+    always predicts the same x0 returns exactly that x0 (the implied noise is consistent)."""
+    from remem_vla_ros.model.config import ActionHeadConfig
+    from remem_vla_ros.model.heads import ActionHead
+    torch.manual_seed(0)
+    head = ActionHead(ActionHeadConfig(chunk_size=5, prediction='sample'), 7, 16, None)
+    x0 = torch.rand(2, 5, 7) * 1.6 - 0.8
+    head.predict_noise = lambda noisy, t, cond: x0
+    cond = torch.zeros(2, 4, 64)
+    torch.testing.assert_close(head.sample(cond, torch.Generator().manual_seed(0), steps=10), x0,
+                               rtol=0, atol=1e-4)
+    mask = torch.ones(2, 5, dtype=torch.bool)
+    assert float(head.loss(x0, mask, cond)) == 0.0         # a perfect x0 costs nothing
+    with pytest.raises(Exception, match="prediction must be 'epsilon' or 'sample'"):
+        ActionHeadConfig(prediction='v')
