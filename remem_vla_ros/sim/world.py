@@ -26,7 +26,7 @@ GRASP_RADIUS = 0.03      # m
 GRASP_HEIGHT = 0.05      # m above the table
 PRESS_HEIGHT = 0.03      # m
 BLOCK_SIZE = 0.04        # m, cube side
-PUSH_RADIUS = BLOCK_SIZE / 2 + 0.015     # m, tip to block centre for a push to carry it
+PUSH_RADIUS = BLOCK_SIZE / 2 + 0.015     # m, how far ahead of the tip a pushed block stays
 TOUCH_RADIUS = 0.025     # m
 TOUCH_HEIGHT = 0.02      # m above a block's top face
 
