@@ -13,8 +13,9 @@ export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Ra
 export PYTHONUNBUFFERED := 1
 
 # The recipe of the committed checkpoint (checkpoints/tiny-memory-dual/RECIPE.md).
-ABLATION_ARGS ?= --variants dual none frame chunk --demos 40 --steps 8000 --eval-episodes 10 \
-	--ros-episodes 1 --train-option model.use_state=true
+ABLATION_ARGS ?= --variants dual none chunk frame --demos 40 --steps 8000 --eval-episodes 10 \
+	--ros-episodes 1 --train-option model.use_state=true \
+	--train-option model.action_head.prediction=sample
 
 .PHONY: venv demo arm-demo ablation test bench bench-model bench-bag2dataset bench-gpu docs clean
 

@@ -1,0 +1,29 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The checkpoint make demo runs: it loads, fits the simulated robot's cameras, joints and
+rate, and runs a tick on the scene's frames."""
+from pathlib import Path
+
+import numpy as np
+
+from remem_vla_ros.experiments.memory_demo import DEFAULT_CHECKPOINT
+from remem_vla_ros.inference.runner import PolicyRunner
+from remem_vla_ros.sim.scene import Scene
+from remem_vla_ros.sim.tasks import HOME
+from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_committed_checkpoint_drives_the_simulated_robot():
+    path = ROOT / DEFAULT_CHECKPOINT
+    assert (path / 'RECIPE.md').is_file(), 'the checkpoint must say how it was made'
+    runner = PolicyRunner(path)
+    runner.info.check_matches(camera_names=('wrist', 'third_person'),
+                              joint_names=tuple(UR_JOINT_NAMES), action_dim=7, fps=10.0)
+    scene = Scene(UR5Kinematics(), 'visual', 0)
+    runner.reset(scene.episode.instruction)
+    chunk = runner.infer(scene.frames(), np.append(HOME, 0.0)).chunk
+    assert chunk.shape == (30, 7) and np.all(np.isfinite(chunk))
+    # Its first target is near where the arm is: the closed loop can start from HOME.
+    assert np.abs(chunk[0, :6] - HOME).max() < 0.3
