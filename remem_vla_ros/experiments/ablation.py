@@ -114,7 +114,7 @@ def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str) -> s
     """Markdown: success % (95 % interval) per variant and task, and the average."""
     lines = [f'| variant ({mode}) | ' + ' | '.join(tasks) + ' | average |',
              '|---|' + '---|' * (len(tasks) + 1)]
-    chance = None
+    chance: dict[str, float] = {}
     for variant, per_task in results.items():
         cells, rates = [], []
         for task in tasks:
@@ -126,7 +126,6 @@ def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str) -> s
             low, high = r['ci95']
             cells.append(f'{100 * r["success_rate"]:.0f} ({100 * low:.0f}-{100 * high:.0f}), '
                          f'n={r["episodes"]}')
-            chance = chance or {}
             chance[task] = r['chance']
         average = f'{100 * sum(rates) / len(rates):.1f}' if rates else '-'
         lines.append(f'| {variant} | ' + ' | '.join(cells) + f' | {average} |')
