@@ -130,7 +130,8 @@ def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str) -> s
         average = f'{100 * sum(rates) / len(rates):.1f}' if rates else '-'
         lines.append(f'| {variant} | ' + ' | '.join(cells) + f' | {average} |')
     if chance:
-        lines.append('| chance | ' + ' | '.join(f'{100 * chance.get(t, 0):.0f}' for t in tasks)
+        lines.append('| chance | ' + ' | '.join(f'{100 * chance[t]:.0f}' if t in chance else '-'
+                                                for t in tasks)
                      + f' | {100 * sum(chance.values()) / len(chance):.1f} |')
     return '\n'.join(lines)
 
