@@ -174,6 +174,11 @@ def _docs(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from remem_vla_ros.sim.tasks import task_options_help, TASKS    # numpy only
     options_help = 'Options per task: ' + '; '.join(task_options_help().splitlines())
+
+    def add_task_options(command: argparse.ArgumentParser) -> None:
+        command.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
+                             help='task parameter, repeatable (e.g. start_pad=left); unset ones '
+                             'are drawn from each episode\'s seed. ' + options_help)
     parser = argparse.ArgumentParser(
         prog='remem-vla',
         description='ReMem-VLA on a UR5 with ROS 2 Jazzy: tools around the policy.')
@@ -292,9 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_argument('--mode', default='ros', choices=('ros', 'fast'),
                        help='ros: through the real nodes in real time (default); fast: the '
                        'same core classes on a simulated clock')
-    demos.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
-                       help='task parameter, repeatable (e.g. start_pad=left); '
-                       'unset ones are drawn from the seed. ' + options_help)
+    add_task_options(demos)
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')
     demos.set_defaults(func=_gen_demos)
 
@@ -320,9 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument('--max-duration', type=float, metavar='S',
                           help='seconds per checkpoint episode (default: the demo\'s length)')
     evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
-    evaluate.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
-                          help='task parameter, repeatable; unset ones are drawn from each '
-                          'episode\'s seed. ' + options_help)
+    add_task_options(evaluate)
     evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '
                           'plot next to it, .png)')
     evaluate.add_argument('--no-progress', action='store_true', help='no progress bar')
@@ -365,8 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument('--checkpoint', required=True, help='checkpoint directory')
     inspect.add_argument('--task', required=True, choices=TASKS, help='memory task')
     inspect.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
-    inspect.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
-                         help='task parameter, repeatable')
+    add_task_options(inspect)
     inspect.add_argument('--max-duration', type=float, metavar='S',
                          help='seconds of episode (default: the demo\'s length)')
     inspect.add_argument('--out', default='inspect', help='output directory (inspect)')
