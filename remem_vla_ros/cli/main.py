@@ -65,28 +65,26 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _task_options(args: argparse.Namespace, command: str) -> dict | None:
-    """--task-option key=value items as a dict; None (after one line on stderr) if malformed."""
+    """--task-option key=value items as a dict, checked against --task (a bad option fails
+    before any work); None, after one line on stderr, if they are malformed or invalid."""
     from remem_vla_ros.ros.parameters import ParameterError
     from remem_vla_ros.ros.sim_scene_node import parse_options
+    from remem_vla_ros.sim.tasks import make_episode
     try:
-        return parse_options(args.task_option)
-    except ParameterError as error:
+        options = parse_options(args.task_option)
+        make_episode(args.task, args.seed, **options)
+    except (ParameterError, ValueError) as error:
         print(f'remem-vla {command}: {error}', file=sys.stderr)
         return None
+    return options
 
 
 def _gen_demos(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from remem_vla_ros.sim.tasks import make_episode
     options = _task_options(args, 'gen-demos')
     if options is None:
-        return 2
-    try:
-        make_episode(args.task, args.seed, **options)      # a bad option fails before any work
-    except ValueError as error:
-        print(f'remem-vla gen-demos: {error}', file=sys.stderr)
         return 2
     if args.mode == 'fast':
         from remem_vla_ros.sim.fast_demos import record_demos
@@ -107,18 +105,12 @@ def _eval(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from remem_vla_ros.sim.evaluation import evaluate, plot_outcomes
-    from remem_vla_ros.sim.tasks import make_episode
     if (args.policy == 'checkpoint') != bool(args.checkpoint):
         print('remem-vla eval: give --checkpoint DIR, or --policy expert|memoryless-oracle',
               file=sys.stderr)
         return 2
     options = _task_options(args, 'eval')
     if options is None:
-        return 2
-    try:
-        make_episode(args.task, args.seed, **options)      # a bad option fails before any work
-    except ValueError as error:
-        print(f'remem-vla eval: {error}', file=sys.stderr)
         return 2
     if args.mode == 'ros':
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run

@@ -38,7 +38,7 @@ def inspect(checkpoint: str, task: str, seed: int, out: Path,
     def on_tick(t, frames, result, runner) -> None:
         if result.hold is not None and result.chunk is None:
             return                              # the model did not run this tick
-        before, after = runner._previous, runner.memory
+        before, after = runner.previous_memory, runner.memory
         ticks.append({
             'time_s': round(t, 3), 'step': int(before.step[0]),
             'frame_norm': _rows(after.frame), 'chunk_norm': _rows(after.chunk),

@@ -66,6 +66,11 @@ class PolicyRunner:
         """The episode step of the next tick (frames seen so far)."""
         return int(self.memory.step[0])
 
+    @property
+    def previous_memory(self):
+        """The memory before the last tick (what ``rollback`` restores)."""
+        return self._previous
+
     def reset(self, instruction: str | None = None) -> None:
         """A new episode: both memory levels cleared, step 0, the DDIM noise reseeded (the same
         observations then give the same chunks as in the previous episode)."""
