@@ -134,12 +134,32 @@ def _ablation(args: argparse.Namespace) -> int:
     try:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,
                       args.eval_episodes, args.ros_episodes, args.train_option,
-                      progress=not args.no_progress)
+                      progress=not args.no_progress, backbone_steps=args.backbone_steps)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
     print((Path(args.out) / 'table.md').read_text())
     print(json.dumps({k: summary[k] for k in ('total_seconds', 'train_seconds')}))
+    return 0
+
+
+def _pretrain_backbone(args: argparse.Namespace) -> int:
+    import json
+
+    from remem_vla_ros.model.config import ConfigError, preset
+    from remem_vla_ros.training.backbone_pretraining import (PretrainConfig, PretrainError,
+                                                             pretrain)
+    try:
+        policy_config = preset(args.preset)
+        config = PretrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
+                                frames=args.frames, seed=args.seed)
+        record = pretrain(args.dataset, args.out, policy_config, config,
+                          progress=not args.no_progress)
+    except (ConfigError, PretrainError, FileNotFoundError) as error:
+        print(f'remem-vla pretrain-backbone: {error}', file=sys.stderr)
+        return 1
+    print(json.dumps({k: record[k] for k in ('image_sensitivity', 'final_loss', 'seconds')}))
+    print(f'train on it with model.backbone.pretrained={args.out}')
     return 0
 
 
@@ -325,7 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
     ablation = sub.add_parser(
         'ablation', help='the paper\'s memory ablation on the simulated tasks, from nothing',
         description='Record expert demos of every task (simulated clock), convert them with '
-                    'bag2dataset, train the tiny preset jointly on all tasks once per variant, '
+                    'bag2dataset, pretrain the tiny backbone on their frames (self-supervised, '
+                    'then frozen), train the tiny preset jointly on all tasks once per variant, '
                     'and evaluate each closed loop on unseen seeds (fast mode; the first '
                     'variant also in ros mode). Writes OUT/results.json, OUT/table.md and '
                     'OUT/ablation.png; rerunning with the same OUT resumes. Variants: '
@@ -344,10 +365,35 @@ def build_parser() -> argparse.ArgumentParser:
                           help='fast-mode episodes per task and variant (100)')
     ablation.add_argument('--ros-episodes', type=int, default=5,
                           help='ros-mode episodes per task, first variant (5; 0 for none)')
+    ablation.add_argument('--backbone-steps', type=int, default=3000,
+                          help='self-supervised pretraining steps of the frozen tiny backbone, '
+                               'shared by all variants (3000; 0 = the seeded random init)')
     ablation.add_argument('--train-option', action='append', default=[], metavar='KEY=VALUE',
                           help='extra training override for every variant, repeatable')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
+
+    pre = sub.add_parser(
+        'pretrain-backbone', help='pretrain the tiny backbone self-supervised on a dataset\'s '
+                                  'frames, to freeze it for training',
+        description='Train the tiny preset\'s backbone (ViT + causal transformer) without '
+                    'actions: trailing readout tokens must reconstruct both views from their '
+                    'output alone and keep the vector they were fed (what memory feeds back). '
+                    'Writes OUT/backbone.safetensors and OUT/pretrain.json (recipe, losses, '
+                    'image sensitivity of the query outputs before and after). Then train with '
+                    'model.backbone.pretrained=OUT; the backbone stays frozen there.')
+    pre.add_argument('--dataset', required=True, help='LeRobot v3.0 dataset directory')
+    pre.add_argument('--out', required=True, help='output directory (must not hold weights)')
+    pre.add_argument('--preset', default='tiny', help='model preset whose backbone, cameras '
+                     'and image size to use (tiny)')
+    pre.add_argument('--steps', type=int, default=3000, help='optimizer steps (3000)')
+    pre.add_argument('--batch-size', type=int, default=32, help='frames per step (32)')
+    pre.add_argument('--lr', type=float, default=1e-3, help='peak learning rate, cosine (1e-3)')
+    pre.add_argument('--frames', type=int, default=8000,
+                     help='frames held in memory, spread over all episodes (8000)')
+    pre.add_argument('--seed', type=int, default=0, help='seed (0)')
+    pre.add_argument('--no-progress', action='store_true', help='no progress bars')
+    pre.set_defaults(func=_pretrain_backbone)
 
     inspect = sub.add_parser(
         'inspect', help='plots of what memory does in one closed-loop episode',

@@ -5,6 +5,9 @@
 1. demos: the scripted expert on every task, recorded as MCAP bags on the simulated clock
    (sim/fast_demos.py: the topics and rates gen-demos records through the real nodes);
 2. one dataset: bag2dataset with its default profile over all tasks' bags;
+2b. the backbone: the tiny backbone pretrained self-supervised on the dataset's frames
+   (training/backbone_pretraining.py), frozen and shared by every variant; with
+   ``backbone_steps=0`` the seeded random init instead (nearly blind, BENCHMARKS.md);
 3. training: the tiny preset jointly on all tasks, once per variant (same seed, data, steps;
    the total number of memory queries is the preset's in every variant);
 4. evaluation: closed loop in fast mode on seeds no demo used, per variant and task; and a
@@ -72,6 +75,21 @@ def convert(out: Path, tasks: list[str], progress: bool) -> Path:
         bag2dataset([out / 'bags' / t for t in tasks], dataset, load_profile(), workers=2,
                     progress=progress)
     return dataset
+
+
+def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool) -> Path | None:
+    """OUT/backbone, pretrained once for every variant; None for the seeded init (steps 0)."""
+    if steps == 0:
+        return None
+    from remem_vla_ros.model.config import preset
+    from remem_vla_ros.training.backbone_pretraining import (RECIPE_FILE, PretrainConfig,
+                                                             pretrain)
+    path = out / 'backbone'
+    if not (path / RECIPE_FILE).is_file():
+        if path.exists():                    # interrupted: start it over
+            shutil.rmtree(path)
+        pretrain(dataset, path, preset('tiny'), PretrainConfig(steps=steps), progress)
+    return path
 
 
 def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[str],
@@ -165,7 +183,7 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> N
 
 def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
-        progress: bool = True) -> dict[str, Any]:
+        progress: bool = True, backbone_steps: int = 3000) -> dict[str, Any]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     unknown = [v for v in variants if v not in VARIANTS]
@@ -174,6 +192,9 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     started = time.monotonic()
     record(out, tasks, demos, progress)
     dataset = convert(out, tasks, progress)
+    backbone = pretrain_backbone(out, dataset, backbone_steps, progress)
+    if backbone is not None:
+        train_overrides = [f'model.backbone.pretrained={backbone}', *train_overrides]
     results: dict[str, dict[str, dict]] = {'fast': {}, 'ros': {}}
     timings: dict[str, float] = {}
     for variant in variants:
@@ -189,6 +210,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         results['ros'][variants[0]] = {t: evaluate(out, run_dir, variants[0], t, ros_episodes,
                                                    'ros', progress) for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
+               'backbone_steps': backbone_steps,
                'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),

@@ -169,7 +169,9 @@ def load_checkpoint(directory: str | os.PathLike, device: str = 'cpu'):
     except (SafetensorError, OSError) as error:
         raise CheckpointError(f'{weights_path}: unreadable ({error})') from None
     try:
-        policy = ReMemVLA(info.config)
+        # A tiny backbone's weights, pretrained or seeded, are in model.safetensors: the
+        # pretraining directory named in the config need not exist where the checkpoint loads.
+        policy = ReMemVLA(info.config, load_pretrained=False)
     except ConfigError as error:
         raise CheckpointError(f'{path}: {error}') from None
     expected = {name: t for name, t in policy.state_dict().items()

@@ -46,6 +46,7 @@ class BackboneConfig:
     seed: int = 0                   # seeded init of tiny / random Qwen3-VL weights
     # qwen3vl: weights from a local directory or hub id (from_pretrained); None = random init of
     # the shape named by random_shape (the same code path, offline; used by tests and benchmarks).
+    # tiny: a directory from `remem-vla pretrain-backbone`; None = the seeded random init.
     pretrained: str | None = None
     random_shape: str = 'tiny'
     dtype: str = 'auto'             # 'auto' = bfloat16 on CUDA, float32 on CPU
@@ -75,6 +76,8 @@ class BackboneConfig:
             return f'qwen3vl:{self.pretrained}'
         if self.kind == 'qwen3vl':
             return f'qwen3vl:random-{self.random_shape}:seed{self.seed}'
+        if self.pretrained:
+            return f'tiny:pretrained:{self.pretrained.rstrip("/").rsplit("/", 1)[-1]}'
         return f'tiny:seed{self.seed}'
 
 

@@ -40,11 +40,13 @@ from remem_vla_ros.model.normalization import RangeNormalizer
 class ReMemVLA(nn.Module):
     """The policy: frozen backbone, four query sets, memory, connector, two heads."""
 
-    def __init__(self, config: PolicyConfig) -> None:
+    def __init__(self, config: PolicyConfig, load_pretrained: bool = True) -> None:
+        """:param load_pretrained: read a tiny backbone's ``backbone.pretrained`` weights; False
+            when a checkpoint brings them (checkpoint.load_checkpoint)."""
         super().__init__()
         self.config = config
         self.backbone = build_backbone(config.backbone, len(config.camera_names),
-                                       config.image_size)
+                                       config.image_size, load_pretrained)
         D = self.backbone.width
         if D != config.memory.width:
             raise ConfigError(f'memory.width ({config.memory.width}) must equal the backbone '

@@ -1,7 +1,8 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""remem-vla ablation end to end at a toy scale: demos, one dataset, a training run per
-variant, closed-loop evaluation, the table; and a rerun resumes instead of redoing."""
+"""remem-vla ablation end to end at a toy scale: demos, one dataset, the pretrained backbone,
+a training run per variant, closed-loop evaluation, the table; and a rerun resumes instead of
+redoing."""
 import json
 
 from remem_vla_ros.cli.main import main
@@ -11,7 +12,8 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     args = ['ablation', '--out', str(tmp_path / 'x'), '--tasks', 'visual', 'temporal',
             '--variants', 'dual', 'none', '--demos', '2', '--steps', '4', '--eval-episodes',
             '1', '--ros-episodes', '0', '--train-option', 'batch_size=2',
-            '--train-option', 'model.action_head.sample_steps=2', '--no-progress']
+            '--train-option', 'model.action_head.sample_steps=2', '--backbone-steps', '3',
+            '--no-progress']
     assert main(args) == 0
     summary = json.loads((tmp_path / 'x/results.json').read_text())
     fast = summary['results']['fast']
@@ -23,6 +25,10 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     configs = [json.loads((tmp_path / f'x/runs/{v}/config.json').read_text())
                for v in ('dual', 'none')]
     assert configs[0] != configs[1]
+    # Both train on the one backbone pretrained on the demos' frames.
+    assert all(c['model']['backbone']['pretrained'] == str(tmp_path / 'x/backbone')
+               for c in configs)
+    assert json.loads((tmp_path / 'x/backbone/pretrain.json').read_text())['recipe']['steps'] == 3
     table = (tmp_path / 'x/table.md').read_text()
     assert '| dual |' in table and '| none |' in table and '| chance |' in table
     assert (tmp_path / 'x/ablation.png').stat().st_size > 0

@@ -9,6 +9,11 @@ Sequence per sample (left padded, like the Qwen path):
 The init is seeded and deterministic and the weights are frozen; a checkpoint stores them, so a
 policy trained on it reloads exactly. Positions are learned-free sinusoids counted from the first
 real token, so left padding does not shift them.
+
+A seeded random init is nearly blind: its outputs at the query positions change by well under
+1 % between frames (BENCHMARKS.md, "Memory ablation"). ``backbone.pretrained`` names a directory
+written by ``remem-vla pretrain-backbone`` (training/backbone_pretraining.py): weights learned
+self-supervised on simulated frames, loaded here and then frozen like the seeded ones.
 """
 from __future__ import annotations
 
@@ -16,11 +21,14 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from pathlib import Path
+
 from remem_vla_ros.model.backbones.base import Backbone, Prompt, seeded
 from remem_vla_ros.model.config import BackboneConfig
 from remem_vla_ros.model.embeddings import sinusoid
 
 BYTE_VOCAB = 256
+PRETRAINED_WEIGHTS = 'backbone.safetensors'   # in a ``remem-vla pretrain-backbone`` directory
 
 
 class Block(nn.Module):
@@ -58,7 +66,10 @@ class Block(nn.Module):
 class TinyBackbone(Backbone):
     """The ``tiny`` backbone: frozen, seeded, a few ms per tick on a laptop CPU."""
 
-    def __init__(self, config: BackboneConfig, num_views: int, image_size: int) -> None:
+    def __init__(self, config: BackboneConfig, num_views: int, image_size: int,
+                 load_pretrained: bool = True) -> None:
+        """:param load_pretrained: read ``config.pretrained``'s weights; a policy checkpoint
+            stores the backbone's weights itself and passes False, so it loads without them."""
         super().__init__(config)
         D, H = config.width, config.heads
         self.num_views = num_views
@@ -73,7 +84,24 @@ class TinyBackbone(Backbone):
             nn.init.normal_(self.byte_embed.weight, std=0.02)
             self.layers = nn.ModuleList(Block(D, H) for _ in range(config.layers))
             self.norm = nn.LayerNorm(D)
+        if config.pretrained and load_pretrained:
+            self.load_pretrained(config.pretrained)
         self.freeze()
+
+    def load_pretrained(self, directory: str) -> None:
+        from safetensors.torch import load_file
+        path = Path(directory) / PRETRAINED_WEIGHTS
+        if not path.is_file():
+            raise FileNotFoundError(f'backbone.pretrained={directory}: {PRETRAINED_WEIGHTS} not '
+                                    f'found (write one with remem-vla pretrain-backbone)')
+        tensors = load_file(str(path))
+        expected = self.state_dict()
+        wrong = sorted(set(expected) ^ set(tensors)) + sorted(
+            n for n in set(expected) & set(tensors) if expected[n].shape != tensors[n].shape)
+        if wrong:
+            raise ValueError(f'{path} does not fit this backbone config (width, layers, views, '
+                             f'image size): {wrong[:5]}')
+        self.load_state_dict(tensors)
 
     @property
     def width(self) -> int:
@@ -165,6 +193,17 @@ class TinyBackbone(Backbone):
                   queries: torch.Tensor) -> torch.Tensor:
         with torch.no_grad():
             embeds, valid = self._prompt(images, instructions)
+        return self._query_outputs(embeds, valid, queries)
+
+    def trainable_pass(self, images: torch.Tensor, instructions: list[str],
+                       queries: torch.Tensor) -> torch.Tensor:
+        """``full_pass`` with gradients into the backbone's own weights, the prompt's included:
+        for pretraining it before it is frozen (the policy never calls this)."""
+        embeds, valid = self._prompt(images, instructions)
+        return self._query_outputs(embeds, valid, queries)
+
+    def _query_outputs(self, embeds: torch.Tensor, valid: torch.Tensor,
+                       queries: torch.Tensor) -> torch.Tensor:
         full = torch.cat([valid, torch.ones(queries.shape[:2], dtype=torch.bool,
                                             device=valid.device)], 1)
         out, _ = self._run(torch.cat([embeds, queries.float()], 1), full, 0, None)

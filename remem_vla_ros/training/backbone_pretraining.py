@@ -1,0 +1,240 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Self-supervised pretraining of the tiny backbone on a dataset's frames, before it is frozen.
+
+Why: ReMem-VLA's backbone is a pretrained VLM whose outputs at the query positions describe the
+images. The tiny backbone's seeded random init does not: its query outputs change by about 0.4 %
+between frames of different episodes (text changes them by 50 %), so the action head is blind and
+the memory queries converge to an input-independent fixed point. This module gives the tiny
+backbone what pretraining gives a real VLM, with no action labels, and then it is frozen for
+policy training like the 2B one (the issue's "a backbone pretrained on the simulated images with
+a self-supervised objective and then frozen").
+
+Objective, per sample::
+
+    [instruction | view patches | R readout tokens]  ->  backbone  ->  R outputs (B, R, D)
+    image:  each readout output alone decodes both views at low resolution, minus the dataset's
+            mean frame (so the arm, the block and the lights carry the loss, not the table)
+    carry:  each readout output also decodes its own input vector (linear)
+
+The readout inputs are a learnable vector per position plus a random vector of random norm up to
+the final norm's scale, sqrt(D): that is what the memory feeds back, so the backbone learns to
+write the image into any trailing token whatever it carries, and to keep what it carried (a
+language model's residual stream keeps a token's identity in the same way). The decoders and
+readout vectors are thrown away; only the backbone's weights are written.
+
+Output directory: ``backbone.safetensors`` (what ``backbone.pretrained`` loads) and
+``pretrain.json`` (backbone config, recipe, dataset, losses, the image sensitivity before and
+after, the time it took).
+"""
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from remem_vla_ros.data.dataset import LeRobotDataset
+from remem_vla_ros.data.image_codec import decode_bytes
+from remem_vla_ros.model.backbones.tiny import PRETRAINED_WEIGHTS, TinyBackbone
+from remem_vla_ros.model.config import BackboneConfig, PolicyConfig
+from remem_vla_ros.model.heads import resize
+
+RECIPE_FILE = 'pretrain.json'
+
+
+class PretrainError(ValueError):
+    """Pretraining cannot start; the message names what to fix."""
+
+
+@dataclass(frozen=True)
+class PretrainConfig:
+    """The recipe; every field is in pretrain.json."""
+
+    steps: int = 3000
+    batch_size: int = 32
+    lr: float = 1e-3
+    weight_decay: float = 0.01
+    readouts: int = 48           # R; the tiny policy has 8 + 8 + 32 queries
+    decoded_readouts: int = 4    # how many of the R each sample's image loss decodes (CPU cost)
+    target_size: int = 32        # views are reconstructed at target_size x target_size
+    carry_weight: float = 1.0
+    frames: int = 8000           # the frame bank: this many frames, spread over every episode
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ('steps', 'batch_size', 'readouts', 'decoded_readouts', 'target_size',
+                     'frames'):
+            if getattr(self, name) < 1:
+                raise PretrainError(f'{name} must be >= 1, got {getattr(self, name)}')
+        if self.decoded_readouts > self.readouts:
+            raise PretrainError(f'decoded_readouts ({self.decoded_readouts}) must be <= '
+                                f'readouts ({self.readouts})')
+        if self.lr <= 0:
+            raise PretrainError(f'lr must be > 0, got {self.lr}')
+
+
+@dataclass
+class FrameBank:
+    """Frames held in memory at the policy's input size."""
+
+    images: torch.Tensor        # (N, V, S, S, 3) uint8
+    instructions: list[str]     # (N,)
+    episodes: np.ndarray        # (N,) the episode each frame came from
+
+    def __len__(self) -> int:
+        return self.images.shape[0]
+
+
+def load_frames(dataset: LeRobotDataset, cameras: tuple[str, ...], image_size: int,
+                count: int, progress: bool = False) -> FrameBank:
+    """``count`` frames at evenly spaced indices of the whole dataset (every episode gets its
+    share, start to end), decoded and resized to ``image_size``."""
+    missing = [c for c in cameras if c not in dataset.camera_names]
+    if missing:
+        raise PretrainError(f'{dataset.root} has cameras {dataset.camera_names}; the policy '
+                            f'config needs {list(cameras)} (missing {missing})')
+    total = dataset.num_frames
+    if total == 0:
+        raise PretrainError(f'{dataset.root} has no frames')
+    stride = max(1, total // count)
+    images, instructions, episodes = [], [], []
+    index = 0
+    bar = _bar(dataset.num_episodes, 'episode', progress)
+    for e in range(dataset.num_episodes):
+        wanted = set(range((-index) % stride, dataset.episode_length(e), stride))
+        for i, frame in enumerate(dataset.frames(e, decode=False)):
+            if i in wanted:
+                views = np.stack([decode_bytes(frame.images[c]) for c in cameras])
+                images.append(resize(torch.from_numpy(views), image_size))
+                instructions.append(frame.task)
+                episodes.append(e)
+        index += dataset.episode_length(e)
+        bar.update(1)
+    bar.close()
+    return FrameBank(torch.stack(images), instructions, np.asarray(episodes))
+
+
+def image_sensitivity(backbone: TinyBackbone, bank: FrameBank, queries: torch.Tensor,
+                      samples: int = 64) -> float:
+    """How much the outputs at the query positions change with the frame, the instruction held
+    fixed: the spread over frames of each output row, over its mean norm (0 = blind)."""
+    g = torch.Generator().manual_seed(0)
+    pick = torch.randperm(len(bank), generator=g)[:samples]
+    images = bank.images[pick]
+    q = queries.expand(images.shape[0], -1, -1)
+    with torch.no_grad():
+        out = backbone.full_pass(images, [bank.instructions[int(pick[0])]] * images.shape[0], q)
+    return float(out.std(0).norm(dim=-1).mean() / out.norm(dim=-1).mean())
+
+
+class _Objective(nn.Module):
+    """Readout vectors and the two decoders: trained with the backbone, then thrown away."""
+
+    def __init__(self, width: int, views: int, config: PretrainConfig) -> None:
+        super().__init__()
+        self.readouts = nn.Parameter(torch.randn(config.readouts, width) * 0.02)
+        pixels = views * config.target_size ** 2 * 3
+        self.image = nn.Sequential(nn.Linear(width, 256), nn.GELU(), nn.Linear(256, pixels))
+        self.carry = nn.Linear(width, width)
+
+
+def _bar(total: int, unit: str, enabled: bool):
+    from tqdm import tqdm
+    return tqdm(total=total, unit=unit, disable=not enabled, dynamic_ncols=True)
+
+
+def _targets(images: torch.Tensor, size: int, mean: torch.Tensor) -> torch.Tensor:
+    """(B, V, S, S, 3) uint8 -> (B, V * size * size * 3) in [-1, 1], minus the mean frame."""
+    small = resize(images, size).float() / 127.5 - 1.0
+    return (small - mean).flatten(1)
+
+
+def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConfig,
+             config: PretrainConfig = PretrainConfig(), progress: bool = False
+             ) -> dict[str, Any]:
+    """Pretrain ``policy_config``'s tiny backbone on the dataset's frames; write ``out``.
+
+    :return: what pretrain.json records.
+    """
+    backbone_config: BackboneConfig = policy_config.backbone
+    if backbone_config.kind != 'tiny':
+        raise PretrainError(f'only the tiny backbone is pretrained here, the config has '
+                            f'backbone.kind={backbone_config.kind!r}')
+    out = Path(out)
+    if (out / PRETRAINED_WEIGHTS).exists():
+        raise PretrainError(f'{out} already holds a pretrained backbone; choose another output')
+    start = time.monotonic()
+    torch.manual_seed(config.seed)
+    dataset = LeRobotDataset(dataset_dir)
+    cameras = policy_config.camera_names
+    bank = load_frames(dataset, cameras, policy_config.image_size, config.frames, progress)
+    seeded = BackboneConfig(**{**asdict(backbone_config), 'pretrained': None})
+    backbone = TinyBackbone(seeded, len(cameras), policy_config.image_size)
+    D = backbone.width
+    objective = _Objective(D, len(cameras), config)
+    probe = torch.randn(1, config.readouts, D) * 0.02
+    before = image_sensitivity(backbone, bank, probe)
+    backbone.requires_grad_(True)
+    params = [*backbone.parameters(), *objective.parameters()]
+    optimizer = torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
+    mean = (resize(bank.images, config.target_size).float() / 127.5 - 1.0).mean(0)
+    target_var = float(_targets(bank.images[:512], config.target_size, mean).var())
+    losses: list[dict[str, float]] = []
+    bar = _bar(config.steps, 'step', progress)
+    g = torch.Generator().manual_seed(config.seed)
+    for step in range(config.steps):
+        lr = config.lr * 0.5 * (1 + math.cos(math.pi * step / config.steps))
+        for group in optimizer.param_groups:
+            group['lr'] = lr
+        pick = torch.randint(len(bank), (config.batch_size,), generator=g)
+        images = bank.images[pick]
+        B, R = config.batch_size, config.readouts
+        # What memory feeds back: any direction, any norm up to the final norm's sqrt(D).
+        carried = torch.randn(B, R, D, generator=g) * torch.rand(B, R, 1, generator=g)
+        out_rows = backbone.trainable_pass(images, [bank.instructions[int(i)] for i in pick],
+                                           objective.readouts + carried)
+        rows = torch.stack([torch.randperm(R, generator=g)[:config.decoded_readouts]
+                            for _ in range(B)])                               # (B, r)
+        decoded = objective.image(out_rows.gather(1, rows[..., None].expand(-1, -1, D)))
+        target = _targets(images, config.target_size, mean)[:, None].expand_as(decoded)
+        image_loss = F.mse_loss(decoded, target) / target_var
+        carry_loss = F.mse_loss(objective.carry(out_rows), carried) * 3.0   # E[rand^2] = 1/3
+        loss = image_loss + config.carry_weight * carry_loss
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, 1.0)
+        optimizer.step()
+        if step % 50 == 0 or step == config.steps - 1:
+            losses.append({'step': step, 'image': image_loss.item(), 'carry': carry_loss.item()})
+            bar.set_postfix(image=f'{losses[-1]["image"]:.3f}', carry=f'{losses[-1]["carry"]:.3f}')
+        bar.update(1)
+    bar.close()
+    backbone.freeze()
+    after = image_sensitivity(backbone, bank, probe)
+    from safetensors.torch import save_file
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / (PRETRAINED_WEIGHTS + '.tmp')
+    save_file({k: v.detach().contiguous() for k, v in backbone.state_dict().items()}, str(tmp))
+    tmp.replace(out / PRETRAINED_WEIGHTS)
+    record = {
+        'backbone': {**asdict(seeded), 'pretrained': None},
+        'camera_names': list(cameras), 'image_size': policy_config.image_size,
+        'recipe': asdict(config), 'dataset': str(dataset_dir),
+        'dataset_frames': dataset.num_frames, 'bank_frames': len(bank),
+        'image_sensitivity': {'seeded_init': before, 'pretrained': after},
+        'final_loss': losses[-1], 'losses': losses,
+        'seconds': round(time.monotonic() - start, 1),
+        'machine': f'{platform.processor() or platform.machine()}, '
+                   f'{torch.get_num_threads()} threads',
+    }
+    (out / RECIPE_FILE).write_text(json.dumps(record, indent=2) + '\n')
+    return record

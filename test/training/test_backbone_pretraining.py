@@ -1,0 +1,97 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Self-supervised pretraining of the tiny backbone: it makes the query outputs see the images,
+its weights load frozen into a policy, a checkpoint trained on it loads without the directory,
+and bad inputs are clear errors that write nothing."""
+import json
+import shutil
+
+import pytest
+import torch
+from fake_dataset import write_dataset
+
+from remem_vla_ros.cli.main import main
+from remem_vla_ros.model.checkpoint import CheckpointInfo, load_checkpoint, save_checkpoint
+from remem_vla_ros.model.config import preset
+from remem_vla_ros.model.policy import ReMemVLA
+from remem_vla_ros.training.backbone_pretraining import (PretrainConfig, PretrainError,
+                                                         pretrain)
+
+# A few hundred small steps: the image loss needs them before the outputs follow the frames.
+RECIPE = PretrainConfig(steps=300, batch_size=8, lr=3e-3, frames=64, readouts=4,
+                        decoded_readouts=2)
+SHORT_TEXT = {'backbone.max_instruction_bytes': 32}     # 'follow the bar'; a shorter sequence
+
+
+@pytest.fixture(scope='module')
+def pretrained(tmp_path_factory):
+    root = tmp_path_factory.mktemp('pre')
+    dataset = write_dataset(root / 'ds', lengths=(12, 9, 15, 10), size=32)
+    record = pretrain(dataset, root / 'backbone', preset('tiny').replace(**SHORT_TEXT), RECIPE)
+    return root / 'backbone', record
+
+
+def test_pretraining_makes_the_query_outputs_depend_on_the_frame(pretrained):
+    path, record = pretrained
+    sensitivity = record['image_sensitivity']
+    # The outputs follow the frames several times more than the seeded init's do (on the
+    # simulated frames it is 100x: BENCHMARKS.md; the fake's white bar is easier to see).
+    assert sensitivity['pretrained'] > 3 * sensitivity['seeded_init']
+    assert sensitivity['pretrained'] > 0.05
+    first, last = record['losses'][0], record['final_loss']
+    assert last['image'] < first['image'] and last['carry'] < 0.5 * first['carry']
+    assert json.loads((path / 'pretrain.json').read_text())['recipe']['steps'] == 300
+
+
+def test_a_policy_loads_the_pretrained_backbone_frozen_and_its_checkpoint_needs_no_directory(
+        pretrained, tmp_path):
+    path, _ = pretrained
+    copy = tmp_path / 'backbone-copy'
+    shutil.copytree(path, copy)
+    config = preset('tiny').replace(**{'backbone.pretrained': str(copy)})
+    seeded = ReMemVLA(preset('tiny'))
+    policy = ReMemVLA(config)
+    name = 'backbone.layers.0.qkv.weight'
+    assert not torch.equal(policy.state_dict()[name], seeded.state_dict()[name])
+    assert all(not p.requires_grad for p in policy.backbone.parameters())
+    trainable = {id(p) for p in policy.trainable_parameters()}
+    assert all(id(p) not in trainable for p in policy.backbone.parameters())
+    assert config.backbone.identity == 'tiny:pretrained:backbone-copy'
+    save_checkpoint(policy, tmp_path / 'ckpt', CheckpointInfo(config))
+    # The checkpoint holds the backbone's weights: it loads where the directory is gone.
+    shutil.rmtree(copy)
+    loaded, _ = load_checkpoint(tmp_path / 'ckpt')
+    assert torch.equal(loaded.state_dict()[name], policy.state_dict()[name])
+    with pytest.raises(FileNotFoundError, match='pretrain-backbone'):
+        ReMemVLA(config)
+
+
+def test_weights_of_another_shape_are_refused(pretrained):
+    path, _ = pretrained
+    wider = preset('tiny').replace(**{'backbone.pretrained': str(path), 'backbone.width': 32,
+                                      'memory.width': 32})
+    with pytest.raises(ValueError, match='does not fit this backbone config'):
+        ReMemVLA(wider)
+
+
+def test_bad_inputs_are_clear_errors_that_write_nothing(pretrained, tmp_path, capsys):
+    path, _ = pretrained
+    weights = (path / 'backbone.safetensors').read_bytes()
+    # An existing output is never overwritten.
+    with pytest.raises(PretrainError, match='already holds a pretrained backbone'):
+        pretrain(tmp_path, path, preset('tiny'), RECIPE)
+    assert (path / 'backbone.safetensors').read_bytes() == weights
+    # Only the tiny backbone is pretrained here.
+    with pytest.raises(PretrainError, match='only the tiny backbone'):
+        pretrain(tmp_path, tmp_path / 'q', preset('tiny-qwen3vl'), RECIPE)
+    # A dataset without the policy's cameras.
+    one_camera = write_dataset(tmp_path / 'one', lengths=(5, 5), cameras=('wrist',))
+    with pytest.raises(PretrainError, match='missing'):
+        pretrain(one_camera, tmp_path / 'b', preset('tiny'), RECIPE)
+    assert not (tmp_path / 'b').exists()
+    with pytest.raises(PretrainError, match='decoded_readouts'):
+        PretrainConfig(readouts=2, decoded_readouts=4)
+    # The CLI says what is wrong and exits 1.
+    assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
+                 str(tmp_path / 'c'), '--steps', '0', '--no-progress']) == 1
+    assert 'steps must be >= 1' in capsys.readouterr().err
