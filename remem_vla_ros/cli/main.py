@@ -163,6 +163,19 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
     return 0
 
 
+def _probe(args: argparse.Namespace) -> int:
+    import json
+
+    from remem_vla_ros.experiments.pad_probe import probe
+    from remem_vla_ros.model.checkpoint import CheckpointError
+    try:
+        print(json.dumps(probe(args.checkpoint, args.seed, args.draws), indent=2))
+    except CheckpointError as error:
+        print(f'remem-vla probe: {error}', file=sys.stderr)
+        return 1
+    return 0
+
+
 def _inspect(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -394,6 +407,20 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument('--seed', type=int, default=0, help='seed (0)')
     pre.add_argument('--no-progress', action='store_true', help='no progress bars')
     pre.set_defaults(func=_pretrain_backbone)
+
+    probe = sub.add_parser(
+        'probe', help='does the policy see the block? its first chunk per spatial start pad',
+        description='Render the spatial task\'s first frame for each start pad (only the block '
+                    'differs) and print JSON: how much the pads differ, relative to the norm, in '
+                    'the backbone\'s outputs at the action queries, the connector\'s action '
+                    'features and the action head\'s condition; and joint 0 at the end of the '
+                    'first chunk per pad (mean and spread over noise draws) beside the expert\'s. '
+                    'between_pad_range_ratio 1 = the chunks separate the pads as the expert '
+                    'does; 0 = the policy ignores where the block is.')
+    probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
+    probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
+    probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
+    probe.set_defaults(func=_probe)
 
     inspect = sub.add_parser(
         'inspect', help='plots of what memory does in one closed-loop episode',

@@ -87,6 +87,14 @@ class ReMemVLA(nn.Module):
 
     # -- one tick ----------------------------------------------------------------------------
 
+    def _queries(self, memory: MemoryState) -> tuple[tuple[torch.Tensor, torch.Tensor],
+                                                     torch.Tensor]:
+        """The memory queries fed this tick, and all queries in sequence order (B, N, D)."""
+        B = memory.batch_size
+        fed = self.memory.queries(memory)
+        return fed, torch.cat([self.action_queries.expand(B, -1, -1),
+                               self.hindsight_queries.expand(B, -1, -1), *fed], 1)
+
     def _tick(self, images: torch.Tensor, instructions: list[str], memory: MemoryState
               ) -> tuple[tuple[torch.Tensor, ...], MemoryState]:
         """Backbone + memory step + connector. :return: features per query set, new memory."""
@@ -98,10 +106,7 @@ class ReMemVLA(nn.Module):
             raise ValueError(f'memory holds {memory.batch_size} samples, the batch has '
                              f'{images.shape[0]}')
         images = resize(images, c.image_size)
-        B = images.shape[0]
-        fed = self.memory.queries(memory)
-        queries = torch.cat([self.action_queries.expand(B, -1, -1),
-                             self.hindsight_queries.expand(B, -1, -1), *fed], 1)   # (B, N, D)
+        fed, queries = self._queries(memory)
         hidden = self.backbone(images, instructions, queries)                      # (B, N, D)
         _, _, out_frame, out_chunk = hidden.split(self.group_sizes, dim=1)
         new_memory = self.memory.advance(memory, fed, (out_frame, out_chunk))
@@ -190,16 +195,25 @@ class ReMemVLA(nn.Module):
         """Mean row norms of what the memory feeds back (Qt, after the backbone's final norm)
         next to the token-embedding rows and the learnable queries it sits among."""
         images = resize(observation['images'], self.config.image_size)
-        memory = self.initial_memory(images.shape[0])
-        fed = self.memory.queries(memory)
-        B = images.shape[0]
-        queries = torch.cat([self.action_queries.expand(B, -1, -1),
-                             self.hindsight_queries.expand(B, -1, -1), *fed], 1)
+        fed, queries = self._queries(self.initial_memory(images.shape[0]))
         hidden = self.backbone(images, observation['instructions'], queries)
         out = torch.cat(hidden.split(self.group_sizes, dim=1)[2:], 1)
         return {'embedding_rows': self.backbone.embedding_norm(),
                 'memory_queries': float(torch.cat(fed, 1).norm(dim=-1).mean()),
                 'fed_back_qt': float(out.norm(dim=-1).mean())}
+
+    @torch.no_grad()
+    def trace(self, observation: dict[str, Any], memory: MemoryState) -> dict[str, torch.Tensor]:
+        """One tick's intermediate tensors, for probes (experiments/pad_probe.py): the backbone's
+        outputs at every query position (B, N, D), the connector's action features (B, N_a, W)
+        and the action head's condition (B, M, W)."""
+        images = resize(observation['images'], self.config.image_size)
+        _, queries = self._queries(memory)
+        hidden = self.backbone(images, observation['instructions'], queries)
+        action_features = self.connector(hidden)[0]
+        condition = self.action_head.condition(
+            action_features, self._state(observation, images.shape[0]))
+        return {'backbone': hidden, 'action_features': action_features, 'condition': condition}
 
     # -- bookkeeping -------------------------------------------------------------------------
 

@@ -1,0 +1,95 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""``remem-vla probe``: does the policy see where the block is, and where is it lost if not?
+
+The spatial task's first frame differs between its three start pads only in where the block
+stands; the expert's first seconds go to that pad. For a checkpoint, this renders that frame per
+pad and reports, per stage, how much the pads differ relative to the stage's norm:
+
+    backbone rows at the action queries -> connector action features -> the action head's
+    condition -> the first chunk (joint 0 at the chunk's last step, over noise draws)
+
+next to the expert's joint 0 at the same time. A policy that sees the block has first chunks
+that differ by pad the way the expert's do; one that does not samples the same mixture of pads
+for every frame (within-pad spread, no between-pad difference). No memory is involved: this is
+the first tick.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+PADS = ('left', 'middle', 'right')
+
+
+def _relative(rows) -> list[float]:
+    """Mean row distance of pads 1.. from pad 0, over the mean row norm."""
+    scale = float(rows.norm(dim=-1).mean())
+    return [round(float((rows[0] - rows[i]).norm(dim=-1).mean()) / scale, 4)
+            for i in range(1, rows.shape[0])]
+
+
+def expert_joint0(seed: int, pad: str, at_s: float) -> float:
+    """The expert's joint 0 at ``at_s`` into the episode, in the kinematic fast mode."""
+    from remem_vla_ros.sim.evaluation import run_episode
+    seen: list[float] = []
+
+    def observer(t, state, scene) -> None:
+        if not seen and t + 1e-9 >= at_s:
+            seen.append(float(state.positions[0]))
+
+    run_episode('spatial', seed, 'expert', {'start_pad': pad}, observer=observer)
+    return seen[0]
+
+
+def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any]:
+    import torch
+
+    from remem_vla_ros.model.checkpoint import load_checkpoint
+    from remem_vla_ros.model.heads import resize
+    from remem_vla_ros.sim.scene import Scene
+    from remem_vla_ros.sim.tasks import HOME
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+
+    policy, info = load_checkpoint(checkpoint)
+    config = policy.config
+    kinematics = UR5Kinematics()
+    images, instructions = [], []
+    for pad in PADS:
+        scene = Scene(kinematics, 'spatial', seed, {'start_pad': pad})
+        frames = scene.frames()
+        images.append(np.stack([frames[c] for c in config.camera_names]))
+        instructions.append(scene.episode.instruction)
+    images = resize(torch.from_numpy(np.stack(images)), config.image_size)
+    state = torch.tensor([*HOME, 0.0], dtype=torch.float32)
+    trace = policy.trace({'images': images, 'instructions': instructions,
+                          'state': state.expand(len(PADS), -1)},
+                         policy.initial_memory(len(PADS)))
+    end = config.action_head.chunk_size - 1
+    at_s = end / info.fps
+    chunks = {}
+    for i, pad in enumerate(PADS):
+        observation = {'images': images[i:i + 1].expand(draws, -1, -1, -1, -1),
+                       'instructions': [instructions[i]] * draws,
+                       'state': state.expand(draws, -1)}
+        generator = torch.Generator().manual_seed(0)
+        chunk, _, _ = policy.sample_actions(observation, policy.initial_memory(draws),
+                                            generator=generator)
+        joint0 = chunk[:, end, 0].numpy()
+        chunks[pad] = {'policy_mean': round(float(joint0.mean()), 3),
+                       'policy_spread': round(float(joint0.std()), 3),
+                       'expert': round(expert_joint0(seed, pad, at_s), 3)}
+    means = np.array([chunks[p]['policy_mean'] for p in PADS])
+    expert = np.array([chunks[p]['expert'] for p in PADS])
+    return {
+        'checkpoint': str(checkpoint), 'seed': seed, 'draws': draws,
+        'backbone': config.backbone.identity,
+        'pad_difference_vs_left': {           # middle, right
+            'backbone_action_rows': _relative(trace['backbone'][:, :config.queries.num_action]),
+            'connector_action_features': _relative(trace['action_features']),
+            'action_condition': _relative(trace['condition'])},
+        'joint0_at_chunk_end': {'time_s': round(at_s, 2), **chunks},
+        # 1 = the policy's first chunks separate the pads as widely as the expert's.
+        'between_pad_range_ratio': round(float(np.ptp(means) / max(np.ptp(expert), 1e-6)), 3),
+    }

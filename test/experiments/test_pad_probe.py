@@ -1,0 +1,29 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""remem-vla probe: per stage, how much the spatial task's three start pads differ."""
+import json
+
+from remem_vla_ros.cli.main import main
+from tiny_checkpoint import tiny_checkpoint
+
+
+def test_the_probe_reports_every_stage_and_the_expert_separates_the_pads(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--draws', '2']) == 0
+    report = json.loads(capsys.readouterr().out)
+    stages = report['pad_difference_vs_left']
+    assert set(stages) == {'backbone_action_rows', 'connector_action_features',
+                           'action_condition'}
+    assert all(len(v) == 2 and all(x >= 0 for x in v) for v in stages.values())
+    # The seeded random backbone is nearly blind to where the block stands (BENCHMARKS.md).
+    assert max(stages['backbone_action_rows']) < 0.01
+    chunks = report['joint0_at_chunk_end']
+    assert chunks['time_s'] == 2.9
+    experts = [chunks[p]['expert'] for p in ('left', 'middle', 'right')]
+    assert max(experts) - min(experts) > 0.2          # the expert goes to three places
+    assert report['between_pad_range_ratio'] >= 0
+
+
+def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
+    assert main(['probe', '--checkpoint', str(tmp_path / 'nothing')]) == 1
+    assert 'not a checkpoint' in capsys.readouterr().err
