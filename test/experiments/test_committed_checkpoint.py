@@ -27,3 +27,19 @@ def test_the_committed_checkpoint_drives_the_simulated_robot():
     assert chunk.shape == (30, 7) and np.all(np.isfinite(chunk))
     # Its first target is near where the arm is: the closed loop can start from HOME.
     assert np.abs(chunk[0, :6] - HOME).max() < 0.3
+
+
+def test_the_committed_checkpoint_remembers_what_it_saw():
+    """It runs on the pretrained backbone: six ticks into a spatial episode its frame memory
+    differs between the left and right start pads by 18 % of its norm (the seeded-backbone
+    checkpoint it replaced: 0.1 %, a fixed point whatever it saw)."""
+    memories = []
+    for pad in ('left', 'right'):
+        runner = PolicyRunner(ROOT / DEFAULT_CHECKPOINT)
+        assert runner.info.config.backbone.identity.startswith('tiny:pretrained:')
+        scene = Scene(UR5Kinematics(), 'spatial', 0, {'start_pad': pad})
+        runner.reset(scene.episode.instruction)
+        for _ in range(6):
+            runner.infer(scene.frames(), np.append(HOME, 0.0))
+        memories.append(runner.memory.frame)
+    assert float((memories[0] - memories[1]).norm() / memories[0].norm()) > 0.05
