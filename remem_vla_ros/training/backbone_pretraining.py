@@ -215,7 +215,8 @@ def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConf
         optimizer.step()
         if step % 50 == 0 or step == config.steps - 1:
             losses.append({'step': step, 'image': image_loss.item(), 'carry': carry_loss.item()})
-            bar.set_postfix(image=f'{losses[-1]["image"]:.3f}', carry=f'{losses[-1]["carry"]:.3f}')
+            bar.set_postfix(image=round(losses[-1]['image'], 3),
+                            carry=round(losses[-1]['carry'], 3))
         bar.update(1)
     bar.close()
     backbone.freeze()
@@ -226,7 +227,7 @@ def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConf
     save_file({k: v.detach().contiguous() for k, v in backbone.state_dict().items()}, str(tmp))
     tmp.replace(out / PRETRAINED_WEIGHTS)
     record = {
-        'backbone': {**asdict(seeded), 'pretrained': None},
+        'backbone': asdict(seeded),
         'camera_names': list(cameras), 'image_size': policy_config.image_size,
         'recipe': asdict(config), 'dataset': str(dataset_dir),
         'dataset_frames': dataset.num_frames, 'bank_frames': len(bank),

@@ -17,11 +17,11 @@ self-supervised on simulated frames, loaded here and then frozen like the seeded
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import torch
 import torch.nn.functional as F
 from torch import nn
-
-from pathlib import Path
 
 from remem_vla_ros.model.backbones.base import Backbone, Prompt, seeded
 from remem_vla_ros.model.config import BackboneConfig
@@ -64,7 +64,7 @@ class Block(nn.Module):
 
 
 class TinyBackbone(Backbone):
-    """The ``tiny`` backbone: frozen, seeded, a few ms per tick on a laptop CPU."""
+    """The ``tiny`` backbone: frozen (seeded or pretrained), a few ms per tick on a laptop CPU."""
 
     def __init__(self, config: BackboneConfig, num_views: int, image_size: int,
                  load_pretrained: bool = True) -> None:
