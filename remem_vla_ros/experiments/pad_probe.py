@@ -12,7 +12,8 @@ pad and reports, per stage, how much the pads differ relative to the stage's nor
 next to the expert's joint 0 at the same time. A policy that sees the block has first chunks
 that differ by pad the way the expert's do; one that does not samples the same mixture of pads
 for every frame (within-pad spread, no between-pad difference). No memory is involved: this is
-the first tick.
+the first tick, except for the last part: the same frame held for a few ticks, how much
+each memory level then differs between the pads (memory that keeps nothing stays at 0).
 """
 from __future__ import annotations
 
@@ -24,8 +25,10 @@ PADS = ('left', 'middle', 'right')
 
 
 def _relative(rows) -> list[float]:
-    """Mean row distance of pads 1.. from pad 0, over the mean row norm."""
-    scale = float(rows.norm(dim=-1).mean())
+    """Mean row distance of pads 1.. from pad 0, over the mean row norm ([] without rows)."""
+    if rows.numel() == 0:
+        return []
+    scale = max(float(rows.norm(dim=-1).mean()), 1e-12)
     return [round(float((rows[0] - rows[i]).norm(dim=-1).mean()) / scale, 4)
             for i in range(1, rows.shape[0])]
 
@@ -66,6 +69,14 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
     trace = policy.trace({'images': images, 'instructions': instructions,
                           'state': state.expand(len(PADS), -1)},
                          policy.initial_memory(len(PADS)))
+    memory = policy.initial_memory(len(PADS))
+    held = {'images': images, 'instructions': instructions, 'state': state.expand(len(PADS), -1)}
+    remembered = {}
+    for tick in range(1, config.memory.chunk_interval + 2):
+        _, memory, _ = policy.sample_actions(held, memory, steps=1)    # the chunk is not used
+        if tick in (6, config.memory.chunk_interval + 1):
+            remembered[f'after_{tick}_ticks'] = {'frame': _relative(memory.frame),
+                                                 'chunk': _relative(memory.chunk)}
     end = config.action_head.chunk_size - 1
     at_s = end / info.fps
     chunks = {}
@@ -90,6 +101,7 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
             'connector_action_features': _relative(trace['action_features']),
             'action_condition': _relative(trace['condition'])},
         'joint0_at_chunk_end': {'time_s': round(at_s, 2), **chunks},
+        'memory_difference_vs_left': remembered,
         # 1 = the policy's first chunks separate the pads as widely as the expert's.
         'between_pad_range_ratio': round(float(np.ptp(means) / max(np.ptp(expert), 1e-6)), 3),
     }

@@ -22,6 +22,12 @@ def test_the_probe_reports_every_stage_and_the_expert_separates_the_pads(tmp_pat
     experts = [chunks[p]['expert'] for p in ('left', 'middle', 'right')]
     assert max(experts) - min(experts) > 0.2          # the expert goes to three places
     assert report['between_pad_range_ratio'] >= 0
+    # Held on the first frame, a blind backbone's memory is the same whatever the pad; the
+    # chunk level has had one update by tick k + 1 = 31.
+    memory = report['memory_difference_vs_left']
+    assert set(memory) == {'after_6_ticks', 'after_31_ticks'}
+    assert max(memory['after_6_ticks']['frame']) < 0.01
+    assert max(memory['after_31_ticks']['chunk']) < 0.01
 
 
 def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
