@@ -26,6 +26,7 @@ policy_node:
       state_hysteresis_rad: 0.1
       command_threshold: 0.5
       command_hysteresis: 0.2
+      command_min_hold_s: 0.5
     rate_hz: 0.0
     allow_rate_mismatch: false
     device: cpu
@@ -34,8 +35,8 @@ policy_node:
     seed: 0
     limits:
       max_velocity_rad_s: 1.0
-      max_acceleration_rad_s2: 2.0
-      max_jerk_rad_s3: 20.0
+      max_acceleration_rad_s2: 5.0
+      max_jerk_rad_s3: 100.0
       max_start_deviation_rad: 0.3
     smoothing:
       rate_hz: 25.0

@@ -106,8 +106,11 @@ def _eval(args: argparse.Namespace) -> int:
 
     from remem_vla_ros.sim.evaluation import evaluate, plot_outcomes
     if (args.policy == 'checkpoint') != bool(args.checkpoint):
-        print('remem-vla eval: give --checkpoint DIR, or --policy expert|memoryless-oracle',
-              file=sys.stderr)
+        print('remem-vla eval: give --checkpoint DIR, or --policy '
+              'expert|memoryless-oracle|expert-chunks', file=sys.stderr)
+        return 2
+    if args.policy == 'expert-chunks' and args.mode == 'ros':
+        print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
     options = _task_options(args, 'eval')
     if options is None:
@@ -338,8 +341,11 @@ def build_parser() -> argparse.ArgumentParser:
                     'lasts as long as the expert\'s demo of it unless --max-duration is given.')
     evaluate.add_argument('--checkpoint', help='checkpoint directory to evaluate')
     evaluate.add_argument('--policy', default='checkpoint',
-                          choices=('checkpoint', 'expert', 'memoryless-oracle'),
-                          help='checkpoint (default), or the scripted expert / memoryless oracle')
+                          choices=('checkpoint', 'expert', 'memoryless-oracle', 'expert-chunks'),
+                          help='checkpoint (default), or the scripted expert / memoryless '
+                          'oracle, or expert-chunks: the expert\'s plan as action chunks through '
+                          'the controller a checkpoint goes through (the best a checkpoint can '
+                          'do with these control settings; fast mode)')
     evaluate.add_argument('--task', required=True, choices=TASKS, help='memory task')
     evaluate.add_argument('--episodes', type=int, default=20, help='episodes (20)')
     evaluate.add_argument('--mode', default='fast', choices=('fast', 'ros'),

@@ -34,6 +34,7 @@ class ControllerConfig:
     smoothing: SmoothingConfig = field(default_factory=SmoothingConfig)
     gripper_threshold: float = 0.5
     gripper_hysteresis: float = 0.2
+    gripper_min_hold_s: float = 0.5   # no gripper change sooner than this after the last
 
 
 @dataclass
@@ -79,7 +80,8 @@ class PolicyController:
         self.enabled = False
         self.commanded: _Commanded | None = None
         self.braking = False             # the commanded trajectory is a hold's brake
-        self.gripper = GripperCommander(config.gripper_threshold, config.gripper_hysteresis)
+        self.gripper = GripperCommander(config.gripper_threshold, config.gripper_hysteresis,
+                                        config.gripper_min_hold_s)
         self.counters: Counter[str] = Counter()
 
     def commanded_motion(self, now: float, measured: np.ndarray | None) -> JointMotion | None:
@@ -147,7 +149,8 @@ class PolicyController:
         self.commanded = _Commanded(trajectory, now)
         self.braking = False
         result.trajectory = trajectory
-        result.gripper = self.gripper.update(float(chunk[0, 6])) if chunk.shape[1] > 6 else None
+        result.gripper = self.gripper.update(float(chunk[0, 6]), now) \
+            if chunk.shape[1] > 6 else None
         self.counters['executed'] += 1
         return result
 

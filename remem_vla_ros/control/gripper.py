@@ -25,20 +25,40 @@ class Hysteresis:
 
 
 class GripperCommander:
-    """The command to send for the chunk's gripper value (0 open, 1 closed), on change only."""
+    """The command to send for the chunk's gripper value (0 open, 1 closed), on change only.
 
-    def __init__(self, threshold: float = 0.5, hysteresis: float = 0.2) -> None:
+    A change is held at least ``min_hold_s``. Why: while the arm rests at a grasp, nothing in
+    the frame says how long it has rested, so every tick's chunk samples anew when to close;
+    the tick that first says "now" closes the gripper, and the next (fingers still open in the
+    image) may say "not yet" and reopen it. The experts never change the gripper twice within
+    0.7 s, and a real gripper takes about that long to close anyway.
+    """
+
+    def __init__(self, threshold: float = 0.5, hysteresis: float = 0.2,
+                 min_hold_s: float = 0.0) -> None:
         self.state = Hysteresis(threshold, hysteresis, closed=None)
+        self.min_hold_s = min_hold_s
+        self.changed_at: float | None = None
 
     @property
     def closed(self) -> bool | None:
         return self.state.closed
 
-    def update(self, value: float) -> float | None:
-        """The command to send now (0.0 or 1.0), or None when nothing changes."""
+    def update(self, value: float, now: float = 0.0) -> float | None:
+        """The command to send now (0.0 or 1.0), or None when nothing changes.
+
+        :param now: s, a monotonic clock (only the min-hold rule reads it).
+        """
+        if self.changed_at is not None and now - self.changed_at < self.min_hold_s:
+            return None
         before = self.state.closed
         command = self.state(value)
-        return None if self.state.closed == before else command
+        if self.state.closed == before:
+            return None
+        if before is not None:       # the first decision of an episode starts no hold
+            self.changed_at = now
+        return command
 
     def reset(self) -> None:
         self.state.closed = None
+        self.changed_at = None

@@ -27,8 +27,11 @@ class SmoothingConfig:
     rate_hz: float = 50.0               # output points per second
     lookahead_s: float = 0.1
     max_velocity: float = 1.0           # rad/s, every joint (the UR5 allows pi)
-    max_acceleration: float = 2.0       # rad/s^2
-    max_jerk: float = 20.0              # rad/s^3
+    # What the demos need: the simulated experts reach 5.2 rad/s^2 (p99, 10 Hz differences) and
+    # at 2 rad/s^2 / 20 rad/s^3 even the expert's own chunks fail every task (BENCHMARKS.md,
+    # "expert-chunks"). 5 rad/s^2 is what MoveIt's UR config uses (the UR5 states none).
+    max_acceleration: float = 5.0       # rad/s^2
+    max_jerk: float = 100.0             # rad/s^3
     settle_s: float = 3.0               # at most this long to come to rest after the chunk
 
     def __post_init__(self) -> None:

@@ -80,6 +80,10 @@ PARAMETERS = (
                   min_value=0.0, max_value=1.0),
     ParameterSpec('gripper.command_hysteresis', 0.2, 'band around the threshold with no change',
                   min_value=0.0, max_value=1.0),
+    ParameterSpec('gripper.command_min_hold_s', 0.5,
+                  'no gripper change sooner than this after the last (a chunk resampled while '
+                  'the arm rests must not reopen a closing gripper)', min_value=0.0,
+                  max_value=10.0),
     ParameterSpec('rate_hz', 0.0, 'tick rate, Hz; 0 = the checkpoint\'s fps (its memory clock)',
                   min_value=0.0, max_value=100.0),
     ParameterSpec('allow_rate_mismatch', False, 'run at a rate_hz other than the checkpoint\'s '
@@ -92,9 +96,9 @@ PARAMETERS = (
     ParameterSpec('seed', 0, 'seed of the DDIM noise', min_value=0, max_value=2**31 - 1),
     ParameterSpec('limits.max_velocity_rad_s', 1.0, 'joint velocity limit of the smoothing',
                   min_value=0.01, max_value=3.14),
-    ParameterSpec('limits.max_acceleration_rad_s2', 2.0, 'joint acceleration limit',
+    ParameterSpec('limits.max_acceleration_rad_s2', 5.0, 'joint acceleration limit',
                   min_value=0.01, max_value=20.0),
-    ParameterSpec('limits.max_jerk_rad_s3', 20.0, 'joint jerk limit', min_value=0.1,
+    ParameterSpec('limits.max_jerk_rad_s3', 100.0, 'joint jerk limit', min_value=0.1,
                   max_value=1000.0),
     ParameterSpec('limits.max_start_deviation_rad', 0.3,
                   'reject a chunk whose first target is further than this from the command',
@@ -236,7 +240,8 @@ class PolicyNode(Node):
                 max_acceleration=values['limits.max_acceleration_rad_s2'],
                 max_jerk=values['limits.max_jerk_rad_s3']),
             gripper_threshold=values['gripper.command_threshold'],
-            gripper_hysteresis=values['gripper.command_hysteresis']),
+            gripper_hysteresis=values['gripper.command_hysteresis'],
+            gripper_min_hold_s=values['gripper.command_min_hold_s']),
             self.runner.infer, self.runner.rollback, clock=time.monotonic)
         self.controller.enabled = values['auto_start']
         self.first_point_s = values['smoothing.first_point_s']

@@ -8,8 +8,10 @@ on a simulated clock, faster than real time.
 
 Policies: ``expert`` (the scripted expert streaming 1 s trajectories, as gen-demos does),
 ``memoryless-oracle`` (the expert, but where memory must decide it guesses as well as the
-current frame allows: chance), or a checkpoint through PolicyRunner + PolicyController, exactly
-as policy_node runs them. An episode lasts as long as the expert's demo of it (its plan plus
+current frame allows: chance), ``expert-chunks`` (the expert's plan as the action chunks a demo
+records, through PolicyController as a checkpoint's are: the best any checkpoint can score with
+these control settings), or a checkpoint through PolicyRunner + PolicyController, exactly as
+policy_node runs them. An episode lasts as long as the expert's demo of it (its plan plus
 TAIL_S), unless ``max_duration_s`` says otherwise.
 """
 from __future__ import annotations
@@ -79,6 +81,36 @@ class _ExpertPolicy:
             self.closed = want
 
 
+class _ExpertChunks:
+    """The expert's plan served where a checkpoint's PolicyRunner would be. Tick n's chunk
+    holds the expert's targets at (n + 1 + k) / fps, k < K: as a demo's actions are recorded
+    (the target one frame ahead), so this is what a policy that fits its demos exactly would
+    output. Ticks come every 1 / POLICY_HZ; a rolled-back tick does not advance the clock."""
+
+    def __init__(self, scene: Scene, kinematics: UR5Kinematics, options: dict[str, Any] | None,
+                 chunk_size: int = 30) -> None:
+        plan = make_episode(scene.episode.task, scene.episode.seed, **(options or {}))
+        self.expert = Expert(plan, kinematics, POLICY_HZ)
+        self.info = type('Info', (), {'fps': POLICY_HZ})()
+        self.chunk_size = chunk_size
+        self.tick = 0
+
+    def reset(self, instruction: str | None = None) -> None:
+        self.tick = 0
+
+    def infer(self, images, state=None, want_pop: bool = False):
+        from remem_vla_ros.inference.runner import Inference     # torch only when used
+        rows = []
+        for k in range(self.chunk_size):
+            q, closed = self.expert.at((self.tick + 1 + k) / POLICY_HZ)
+            rows.append([*q, 1.0 if closed else 0.0])
+        self.tick += 1
+        return Inference(np.array(rows), None, 0.0, 0.0)
+
+    def rollback(self) -> None:
+        self.tick -= 1
+
+
 class _CheckpointPolicy:
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
 
@@ -132,6 +164,10 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
     arm = MockArm(MockArmConfig())
     if policy in ('expert', 'memoryless-oracle'):
         actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options)
+    elif policy == 'expert-chunks':
+        actor = _CheckpointPolicy(_ExpertChunks(scene, kinematics, options), scene,
+                                  max_duration_s or episode_duration(task, seed, options,
+                                                                     kinematics))
     else:
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
             task, seed, options, kinematics), on_tick)

@@ -152,6 +152,14 @@ def test_gripper_command_only_on_change_with_hysteresis():
                                                                        None, 1.0]
 
 
+def test_a_gripper_change_is_held_at_least_min_hold():
+    g = GripperCommander(0.5, 0.2, min_hold_s=0.5)
+    ticks = [(0.0, 0.1), (0.1, 0.9), (0.2, 0.1), (0.5, 0.1), (0.6, 0.1), (0.7, 0.9)]
+    assert [g.update(v, t) for t, v in ticks] == [0.0, 1.0, None, None, 0.0, None]
+    g.reset()                                    # a new episode: no hold carried over
+    assert g.update(0.9, 0.75) == 1.0
+
+
 @pytest.mark.parametrize('reason', ['stale', 'disabled'])
 def test_holding_never_commands_a_jump(reason):
     controller, _ = make()

@@ -30,6 +30,28 @@ def test_every_expert_succeeds_in_fast_mode(task):
 
 
 @pytest.mark.parametrize('task', TASKS)
+def test_the_experts_own_chunks_solve_every_task_through_the_checkpoint_path(task):
+    """The demos' action chunks, through PolicyController (ruckig smoothing, safety gates,
+    gripper commander) with its default settings, must solve the task: otherwise no checkpoint
+    can, however well it fits its demos. At the old 2 rad/s^2 and 20 rad/s^3 limits they solved
+    none (the arm cut corners and pushed the block away)."""
+    result = evaluate(task, 2 if task != 'long_horizon' else 1, 'expert-chunks', seed=100_000,
+                      progress=False)
+    assert result['success_rate'] == 1.0, result['outcomes']
+
+
+def test_the_expert_chunks_fail_where_the_smoothing_cannot_follow_them(monkeypatch):
+    """The check above can fail: with the old, tighter limits the same chunks do not solve."""
+    import remem_vla_ros.control.controller as controller
+    from remem_vla_ros.control.smoothing import SmoothingConfig
+    tight = controller.ControllerConfig
+    monkeypatch.setattr(controller, 'ControllerConfig', lambda fps: tight(
+        fps=fps, smoothing=SmoothingConfig(max_acceleration=2.0, max_jerk=20.0)))
+    result = evaluate('spatial', 1, 'expert-chunks', seed=100_000, progress=False)
+    assert result['success_rate'] == 0.0
+
+
+@pytest.mark.parametrize('task', TASKS)
 def test_the_memoryless_oracle_in_fast_mode_matches_its_plan(task, kinematics):
     """Through the JTC emulation the oracle does what its plan does in the kinematic world
     (where test_tasks shows it scores at chance), seed by seed, with the task's causes."""
@@ -69,3 +91,6 @@ def test_bad_task_options_are_refused_before_any_work(tmp_path, capsys):
     assert main(['eval', '--policy', 'expert', '--task', 'temporal', '--task-option',
                  'hold_s']) == 2
     assert "'hold_s' is not key=value" in capsys.readouterr().err
+    assert main(['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--mode', 'ros',
+                 '--json', str(tmp_path / 'r.json')]) == 2
+    assert 'fast only' in capsys.readouterr().err and not (tmp_path / 'r.json').exists()
