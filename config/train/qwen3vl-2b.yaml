@@ -10,6 +10,7 @@ lr_min: 1.0e-7
 warmup_steps: 1000
 weight_decay: 0.01
 grad_clip: 1.0
+keyframe_weight: 1.0       # action-loss weight of departure keyframes (1: uniform, the paper)
 seed: 0
 device: auto
 prefetch_workers: 4

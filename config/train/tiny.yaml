@@ -9,6 +9,7 @@ lr_min: 1.0e-6
 warmup_steps: 50
 weight_decay: 0.01
 grad_clip: 1.0
+keyframe_weight: 1.0       # action-loss weight of departure keyframes (1: uniform, the paper)
 seed: 0
 device: auto
 prefetch_workers: 2

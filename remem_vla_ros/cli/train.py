@@ -18,6 +18,8 @@ EPILOG = '''\
 overrides (key=value, any field of the preset; model.* overrides the model preset):
   dataset=DIR out=DIR steps=N batch_size=N lr=5e-5 resume=true val_episodes=4
   model.memory.levels=frame model.memory.propagation=ema_anchor model.image_head.enabled=false
+  start_slots=4 start_frames=10   extra slots that walk only episodes' first frames
+  keyframe_weight=10              action-loss weight where the arm rests before a move
 
 examples:
   remem-vla train --config config/train/tiny.yaml dataset=ds out=runs/tiny steps=2000

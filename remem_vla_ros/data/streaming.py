@@ -10,7 +10,16 @@ training episodes, dealt round-robin to ranks, so ranks see disjoint episodes.
 
 The action target at frame t is the chunk actions[t : t + K]; past the episode's end it is
 padded with the last action (the robot holding still) and ``action_mask`` is False there, so
-those steps add nothing to the loss.
+those steps add nothing to the loss. ``loss_weight`` weights each frame's action loss: 1, or
+``keyframe_weight`` at departure keyframes (data/keyframes.py).
+
+Start slots (``start_slots``, off by default; not in the paper) are extra slots that walk only
+the first ``start_frames`` frames of an episode, then draw another (seeded) and reset. An
+episode's start is where the arm rests and only the scene says where to go (the block's pad),
+but the stream shows it once per episode; the policy then learns to copy its own motion and
+ignore the scene there (BENCHMARKS.md, the memory ablation). Start slots show those frames as
+often as needed, with exact memory: they walk them in order from a reset, as any slot does.
+Their rows come after the stream's in every batch.
 
 Frames are decoded ahead by a thread pool (OpenCV releases the GIL): while the model trains on
 step n, the next ``prefetch_frames`` frames of every slot are being decoded.
@@ -27,6 +36,7 @@ import numpy as np
 
 from remem_vla_ros.data.dataset import EpisodeData, LeRobotDataset
 from remem_vla_ros.data.image_codec import decode_bytes
+from remem_vla_ros.data.keyframes import keyframe_weights
 
 
 class StreamError(ValueError):
@@ -44,15 +54,21 @@ class StreamConfig:
     world_size: int = 1
     prefetch_workers: int = 2
     prefetch_frames: int = 4
+    keyframe_weight: float = 1.0     # action-loss weight of departure keyframes (1: uniform)
+    start_slots: int = 0             # extra slots that walk only episodes' first frames
+    start_frames: int = 10           # how many first frames a start slot walks
 
 
 @dataclass
 class _Slot:
+    start: bool = False          # a start slot: walks only an episode's first frames
     episode: int = -1
     frame: int = 0
+    end: int = 0                 # the frame it leaves the episode at
     data: EpisodeData | None = None
     pending: dict[int, Future] | None = None
     pop_first: Future | None = None
+    weights: np.ndarray | None = None     # (T,) action-loss weight per frame
 
 
 class SlotStreamer:
@@ -72,10 +88,13 @@ class SlotStreamer:
         self.pass_index = 0
         self.position = 0
         self.queue = self._queue(0)
-        self.slots = [_Slot() for _ in range(config.slots)]
+        self.slots = [_Slot() for _ in range(config.slots)] + \
+            [_Slot(start=True) for _ in range(config.start_slots)]
         self.pool = ThreadPoolExecutor(max_workers=config.prefetch_workers,
                                        thread_name_prefix='slot-decode')
         self.started = False
+        self.start_draws = 0                         # episodes drawn for the start slots
+        self.prefixes: dict[int, EpisodeData] = {}   # start slots: episode -> its first frames
 
     def _queue(self, pass_index: int) -> list[int]:
         """This rank's share of pass ``pass_index``: the same shuffle on every rank, dealt
@@ -97,9 +116,31 @@ class SlotStreamer:
     def _decode(self, data: EpisodeData, t: int) -> np.ndarray:
         return np.stack([decode_bytes(data.images[c][t]) for c in self.cameras])  # (V, H, W, 3)
 
+    def _read(self, slot: _Slot, episode: int) -> EpisodeData:
+        if not slot.start:
+            return self.dataset.read_episode(episode)
+        if episode not in self.prefixes:      # keep only the frames a start slot decodes
+            data = self.dataset.read_episode(episode)
+            keep = self.config.start_frames
+            self.prefixes[episode] = EpisodeData({c: v[:keep] for c, v in data.images.items()},
+                                                 data.state, data.action, data.task)
+        return self.prefixes[episode]
+
+    def _draw_start_episode(self) -> int:
+        """A start slot's next episode: drawn from this rank's share, seeded by the draw
+        count, so a resumed run draws the same."""
+        pool = sorted(set(self.queue))
+        rng = np.random.default_rng([self.config.seed, self.config.rank, self.start_draws])
+        self.start_draws += 1
+        return pool[int(rng.integers(len(pool)))]
+
     def _load(self, slot: _Slot, episode: int, frame: int) -> None:
         slot.episode, slot.frame = episode, frame
-        slot.data = self.dataset.read_episode(episode)
+        slot.data = self._read(slot, episode)
+        slot.end = slot.data.length if not slot.start else \
+            min(slot.data.length, self.config.start_frames)
+        slot.weights = keyframe_weights(slot.data.state, slot.data.action,
+                                        self.config.chunk_size, self.config.keyframe_weight)
         slot.pending = {}
         camera = self.config.pop_camera
         if camera is not None and self.config.pop_target == 'first':
@@ -107,7 +148,7 @@ class SlotStreamer:
                 lambda d=slot.data: decode_bytes(d.images[camera][0]))
 
     def _ensure_ahead(self, slot: _Slot) -> None:
-        end = min(slot.frame + self.config.prefetch_frames, slot.data.length)
+        end = min(slot.frame + self.config.prefetch_frames, slot.end)
         for t in range(slot.frame, end):
             if t not in slot.pending:
                 slot.pending[t] = self.pool.submit(self._decode, slot.data, t)
@@ -126,16 +167,16 @@ class SlotStreamer:
 
         :return: ``images`` (B, V, H, W, 3) uint8, ``instructions``, ``actions`` (B, K, A),
             ``action_mask`` (B, K) bool, ``state`` (B, S), ``pop_target`` (B, H, W, 3) or None,
-            ``reset`` (B,) bool (first frame of a new episode), ``episode`` and ``frame`` (B,),
+            ``reset`` (B,) bool (first frame of a new episode), ``loss_weight`` (B,) float32,
+            ``episode`` and ``frame`` (B,),
             ``data_wait_s`` (time spent waiting for decoded frames).
         """
         started = time.perf_counter()
         K = self.config.chunk_size
         for slot in self.slots:
-            if slot.data is None:
-                self._load(slot, self._next_episode(), 0)
-            elif slot.frame >= slot.data.length:
-                self._load(slot, self._next_episode(), 0)
+            if slot.data is None or slot.frame >= slot.end:
+                self._load(slot, self._draw_start_episode() if slot.start
+                           else self._next_episode(), 0)
             self._ensure_ahead(slot)
         images, actions, masks, states, pops = [], [], [], [], []
         for slot in self.slots:
@@ -152,12 +193,13 @@ class SlotStreamer:
             'state': np.stack(states),
             'pop_target': None if pops[0] is None else np.stack(pops),
             'reset': np.array([s.frame == 0 for s in self.slots]),
+            'loss_weight': np.array([s.weights[s.frame] for s in self.slots], np.float32),
             'episode': np.array([s.episode for s in self.slots]),
             'frame': np.array([s.frame for s in self.slots]),
         }
         for slot in self.slots:
             slot.frame += 1
-            if slot.frame < slot.data.length:
+            if slot.frame < slot.end:
                 self._ensure_ahead(slot)     # decode on while the model trains on this batch
         batch['data_wait_s'] = time.perf_counter() - started
         return batch
@@ -167,7 +209,8 @@ class SlotStreamer:
     def state_dict(self) -> dict[str, Any]:
         """Where every slot is (after the last batch served) and where the queue stands."""
         return {'pass_index': self.pass_index, 'position': self.position,
-                'slots': [[s.episode, s.frame] for s in self.slots]}
+                'slots': [[s.episode, s.frame] for s in self.slots],
+                'start_draws': self.start_draws}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if len(state['slots']) != len(self.slots):
@@ -175,12 +218,18 @@ class SlotStreamer:
                               f'{len(self.slots)}: resume with the same batch_size and ranks')
         self.pass_index = state['pass_index']
         self.position = state['position']
+        self.start_draws = state.get('start_draws', 0)
         self.queue = self._queue(self.pass_index)
         for slot, (episode, frame) in zip(self.slots, state['slots']):
             if episode < 0:
                 slot.data = None
                 continue
             self._load(slot, episode, frame)
+
+    @property
+    def rows(self) -> int:
+        """Rows per batch: the slots, then the start slots."""
+        return len(self.slots)
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)

@@ -58,20 +58,23 @@ class ActionHead(nn.Module):
         x = x + self.time_mlp(sinusoid(t, x.shape[-1]))[:, None]
         return self.out(self.norm(self.decoder(x, cond)))
 
-    def loss(self, actions: torch.Tensor, mask: torch.Tensor, cond: torch.Tensor
-             ) -> torch.Tensor:
-        """DDPM loss; actions (B, K, A) in [-1, 1]; mask (B, K) marks real (not padded) steps.
-        Averaged over ``noise_samples`` (timestep, noise) draws per sample."""
+    def loss(self, actions: torch.Tensor, mask: torch.Tensor, cond: torch.Tensor,
+             sample_weight: torch.Tensor | None = None) -> torch.Tensor:
+        """DDPM loss; actions (B, K, A) in [-1, 1]; mask (B, K) marks real (not padded) steps;
+        ``sample_weight`` (B,) weights each sample (None: 1). The weighted mean over real steps,
+        averaged over ``noise_samples`` (timestep, noise) draws per sample."""
+        weight = mask.float()
+        if sample_weight is not None:
+            weight = weight * sample_weight.float()[:, None]
         n = self.config.noise_samples
         if n > 1:
-            actions, mask, cond = (x.repeat_interleave(n, 0) for x in (actions, mask, cond))
+            actions, weight, cond = (x.repeat_interleave(n, 0) for x in (actions, weight, cond))
         B = actions.shape[0]
         noise = torch.randn_like(actions)
         t = torch.randint(0, self.schedule.train_steps, (B,), device=actions.device)
         target = actions if self.config.prediction == 'sample' else noise
         error = (self.predict_noise(self.schedule.add_noise(actions, noise, t), t, cond)
                  - target).square().mean(-1)                                      # (B, K)
-        weight = mask.float()
         return (error * weight).sum() / weight.sum().clamp(min=1.0)
 
     def sample(self, cond: torch.Tensor, generator: torch.Generator | None = None,

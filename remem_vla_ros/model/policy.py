@@ -127,8 +127,9 @@ class ReMemVLA(nn.Module):
 
         :param batch: ``images`` (B, V, H, W, 3) uint8; ``instructions`` list[str]; ``actions``
             (B, K, A) in robot units; optional ``action_mask`` (B, K) bool (False on steps padded
-            past the episode end), ``state`` (B, S), ``pop_target`` (B, H, W, 3) uint8 (the past
-            frame to reconstruct) with optional ``pop_mask`` (B,).
+            past the episode end), ``state`` (B, S), ``loss_weight`` (B,) per-sample action-loss
+            weights, ``pop_target`` (B, H, W, 3) uint8 (the past frame to reconstruct) with
+            optional ``pop_mask`` (B,).
         :return: ``{'loss', 'action', 'image'}`` scalars and the memory for the next tick.
         """
         c = self.config
@@ -152,7 +153,8 @@ class ReMemVLA(nn.Module):
                                                                memory)
         cond = self.action_head.condition(f_action, self._state(batch, B))
         action_loss = self.action_head.loss(
-            self.action_normalizer.normalize(actions.float()).clamp(-1, 1), mask, cond)
+            self.action_normalizer.normalize(actions.float()).clamp(-1, 1), mask, cond,
+            batch.get('loss_weight'))
         image_loss = torch.zeros((), device=action_loss.device)
         if self.image_head is not None and batch.get('pop_target') is not None:
             pop_mask = batch.get('pop_mask')

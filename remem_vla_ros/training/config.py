@@ -36,6 +36,9 @@ class TrainConfig:
     warmup_steps: int = 0
     weight_decay: float = 0.01
     grad_clip: float = 1.0
+    keyframe_weight: float = 1.0         # action-loss weight of departure keyframes (1: uniform)
+    start_slots: int = 0                 # extra slots walking only episodes' first frames
+    start_frames: int = 10               # first frames a start slot walks (1 s at 10 Hz)
     seed: int = 0
     device: str = 'auto'                 # auto: cuda if available, else cpu
     prefetch_workers: int = 2            # threads decoding frames ahead
@@ -57,6 +60,11 @@ class TrainConfig:
         check(self.steps >= 1, f'steps must be >= 1, got {self.steps}')
         check(self.batch_size >= 1, f'batch_size must be >= 1, got {self.batch_size}')
         check(0 < self.lr_min <= self.lr, f'need 0 < lr_min <= lr, got {self.lr_min}, {self.lr}')
+        check(self.keyframe_weight >= 1,
+              f'keyframe_weight must be >= 1 (1: uniform), got {self.keyframe_weight}')
+        check(self.start_slots >= 0 and self.start_frames >= 1,
+              f'need start_slots >= 0 and start_frames >= 1, got {self.start_slots}, '
+              f'{self.start_frames}')
         check(self.warmup_steps >= 0 and self.grad_clip > 0, 'warmup_steps >= 0, grad_clip > 0')
         check(self.log_every >= 1 and self.checkpoint_every >= 1 and self.val_every >= 1,
               'log_every, checkpoint_every and val_every must be >= 1')

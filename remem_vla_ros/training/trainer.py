@@ -101,7 +101,8 @@ def _to_torch(batch: dict[str, Any], cameras: tuple[str, ...], dataset_cameras: 
            'instructions': batch['instructions'],
            'actions': torch.from_numpy(batch['actions']).to(device),
            'action_mask': torch.from_numpy(batch['action_mask']).to(device),
-           'state': torch.from_numpy(batch['state']).to(device)}
+           'state': torch.from_numpy(batch['state']).to(device),
+           'loss_weight': torch.from_numpy(batch['loss_weight']).to(device)}
     if batch['pop_target'] is not None:
         out['pop_target'] = torch.from_numpy(batch['pop_target']).to(device)
     return out
@@ -149,7 +150,9 @@ class Trainer:
                 pop_camera=image.camera if image.enabled else None, pop_target=image.target,
                 seed=config.seed, rank=self.world.rank, world_size=self.world.size,
                 prefetch_workers=config.prefetch_workers,
-                prefetch_frames=config.prefetch_frames))
+                prefetch_frames=config.prefetch_frames,
+                keyframe_weight=config.keyframe_weight, start_slots=config.start_slots,
+                start_frames=config.start_frames))
         except StreamError as error:
             raise TrainError(str(error)) from None
         # The same weights on every rank: seed before building.
@@ -171,7 +174,7 @@ class Trainer:
             self.loss_module = DistributedDataParallel(
                 self.loss_module, device_ids=[self.device] if self.device.type == 'cuda'
                 else None, find_unused_parameters=True)
-        self.memory = self.policy.initial_memory(self.stream.config.slots)
+        self.memory = self.policy.initial_memory(self.stream.rows)
         self.step = 0
         self.joint_names = tuple((self.dataset.state_names or [])[:6]) or None
         # Per-rank RNG streams (DDPM noise and timesteps differ across ranks, as they should).

@@ -195,3 +195,19 @@ def test_sample_prediction_trains_on_x0_and_samples_what_it_predicts():
     assert float(head.loss(x0, mask, cond)) == 0.0         # a perfect x0 costs nothing
     with pytest.raises(Exception, match="prediction must be 'epsilon' or 'sample'"):
         ActionHeadConfig(prediction='v')
+
+
+def test_loss_weights_are_a_weighted_mean_over_samples():
+    """A sample of weight 0 cannot change the loss; scaling every weight changes nothing."""
+    policy = build()
+    batch = fake_batch(policy.config)
+    weights = torch.tensor([1.0, 3.0, 0.0])
+    other = dict(batch, actions=batch['actions'].clone())
+    other['actions'][2] = -batch['actions'][2] + 0.5
+
+    def loss(b, w):
+        torch.manual_seed(0)
+        return policy.compute_loss(dict(b, loss_weight=w), policy.initial_memory(3))[0]['action']
+    torch.testing.assert_close(loss(batch, weights), loss(other, weights))
+    torch.testing.assert_close(loss(batch, weights), loss(batch, weights * 7))
+    assert not torch.allclose(loss(batch, torch.ones(3)), loss(other, torch.ones(3)))

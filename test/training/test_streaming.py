@@ -6,6 +6,7 @@ import pytest
 
 from remem_vla_ros.data.dataset import LeRobotDataset
 from remem_vla_ros.data.streaming import SlotStreamer, StreamConfig, StreamError
+from remem_vla_ros.data.image_codec import decode_bytes
 from fake_dataset import write_dataset
 
 LENGTHS = (12, 7, 9, 15, 5, 10)
@@ -77,3 +78,47 @@ def test_state_round_trip_continues_identically(dataset):
 def test_too_few_episodes_for_the_slots(dataset):
     with pytest.raises(StreamError, match='fewer than the 7 slots'):
         stream(dataset, slots=7)
+
+
+def test_loss_weights_are_the_episodes_keyframe_weights_at_the_served_frame(dataset):
+    from remem_vla_ros.data.keyframes import keyframe_weights
+    uniform = stream(dataset, slots=1)
+    assert all(uniform.next_batch()['loss_weight'][0] == 1.0 for _ in range(20))
+    uniform.close()
+    s = stream(dataset, slots=1, keyframe_weight=5.0)
+    data = dataset.read_episode(s.queue[0])
+    expected = keyframe_weights(data.state, data.action, 4, 5.0)
+    served = [float(s.next_batch()['loss_weight'][0]) for _ in range(data.length)]
+    assert served == expected.tolist()
+    s.close()
+
+
+def test_start_slots_walk_only_first_frames_and_resume_draws_the_same(dataset):
+    a = stream(dataset, slots=2, start_slots=2, start_frames=3)
+    assert a.rows == 4
+    walked = {}                                      # start slot -> [(episode, frame)]
+    for _ in range(12):
+        batch = a.next_batch()
+        assert batch['images'].shape[0] == batch['actions'].shape[0] == 4
+        for row in (2, 3):
+            e, f = int(batch['episode'][row]), int(batch['frame'][row])
+            walked.setdefault(row, []).append((e, f))
+            assert bool(batch['reset'][row]) == (f == 0)
+            data = dataset.read_episode(e)
+            steps = np.minimum(np.arange(f, f + 4), data.length - 1)
+            np.testing.assert_array_equal(batch['actions'][row], data.action[steps])
+            for v, camera in enumerate(dataset.camera_names):
+                np.testing.assert_array_equal(batch['images'][row, v],
+                                              decode_bytes(data.images[camera][f]))
+    for row, steps in walked.items():        # frames 0, 1, 2 of an episode, then a new one
+        assert [f for _, f in steps] == [0, 1, 2] * 4
+        assert len({e for e, _ in steps}) > 1
+    b = stream(dataset, slots=2, start_slots=2, start_frames=3)
+    b.load_state_dict(a.state_dict())
+    for _ in range(7):
+        x, y = a.next_batch(), b.next_batch()
+        assert np.array_equal(x['episode'], y['episode']) and np.array_equal(x['frame'],
+                                                                             y['frame'])
+        assert np.array_equal(x['images'], y['images'])
+    a.close()
+    b.close()

@@ -40,6 +40,10 @@ def test_overrides_parse_and_typos_suggest():
         load_train_config('config/train/tiny.yaml', ['stepz=3'])
     with pytest.raises(TrainConfigError, match='memory.levels must be one of'):
         load_train_config('config/train/tiny.yaml', ['model.memory.levels=all'])
+    with pytest.raises(TrainConfigError, match='keyframe_weight must be >= 1'):
+        load_train_config('config/train/tiny.yaml', ['keyframe_weight=0.5'])
+    with pytest.raises(TrainConfigError, match='need start_slots >= 0'):
+        load_train_config('config/train/tiny.yaml', ['start_slots=-1'])
 
 
 def test_the_loss_falls(dataset, tmp_path):
@@ -84,14 +88,16 @@ def weights(path):
     return load_file(str(path / 'model.safetensors'))
 
 
-def test_resume_is_exact(dataset, tmp_path):
-    Trainer(config(dataset, tmp_path / 'straight', 'checkpoint_every=100')).fit()
-    first = Trainer(config(dataset, tmp_path / 'resumed'))
+@pytest.mark.parametrize('extra', [(), ('start_slots=2', 'keyframe_weight=3')],
+                         ids=['plain', 'start-slots'])
+def test_resume_is_exact(dataset, tmp_path, extra):
+    Trainer(config(dataset, tmp_path / 'straight', 'checkpoint_every=100', *extra)).fit()
+    first = Trainer(config(dataset, tmp_path / 'resumed', *extra))
     first.train_step()
     first.train_step()
     first.save()                                  # as if killed right after step 2
     first.stream.close()
-    Trainer(config(dataset, tmp_path / 'resumed', 'resume=true')).fit()
+    Trainer(config(dataset, tmp_path / 'resumed', 'resume=true', *extra)).fit()
     a, b = weights(tmp_path / 'straight'), weights(tmp_path / 'resumed')
     assert a.keys() == b.keys()
     for key in a:

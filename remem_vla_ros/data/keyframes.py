@@ -1,0 +1,46 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Departure keyframes: the frames where the arm rests and the next chunk moves it.
+
+Why they matter: once the arm moves, its joint state (and the arm in the images) says where it
+is heading, so a policy that copies its own motion fits almost every frame without looking at
+the scene. Only where the arm is at rest does the motion give nothing away: at the episode's
+first frame, and wherever the operator paused before a decision (our simulated experts rest at
+READY before every memory decision). Those frames are a few percent of a dataset, so their loss
+barely moves the weights, and the policy learns to discard what only they need. Weighting
+them up is the keyframe remedy of Wen et al. (2021, "Keyframe-focused visual imitation
+learning") for this copycat problem; here a keyframe is found from the recorded state and
+actions alone, so it works on teleoperation bags as on the simulator's demos.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+REST_SPEED = 2e-3    # rad per frame (0.02 rad/s at 10 Hz): below it on every joint, at rest
+MIN_MOVE = 0.05      # rad: the chunk's last target is this far from the state on some joint
+
+
+def departure_keyframes(state: np.ndarray, action: np.ndarray, chunk_size: int,
+                        joints: int = 6) -> np.ndarray:
+    """(T,) bool: the arm is at rest at frame t (the state moved less than REST_SPEED on every
+    joint since t - 1; frame 0 counts as at rest) and the action chunk from t ends more than
+    MIN_MOVE from the state on some joint.
+
+    :param state: (T, S) with the joint positions first; ``action``: (T, A) likewise.
+    """
+    if state.shape[0] != action.shape[0]:
+        raise ValueError(f'state has {state.shape[0]} frames, action {action.shape[0]}')
+    q = state[:, :joints]
+    speed = np.abs(np.diff(q, axis=0, prepend=q[:1])).max(axis=1)
+    last = np.minimum(np.arange(len(q)) + chunk_size - 1, len(q) - 1)
+    move = np.abs(action[last, :joints] - q).max(axis=1)
+    return (speed < REST_SPEED) & (move > MIN_MOVE)
+
+
+def keyframe_weights(state: np.ndarray, action: np.ndarray, chunk_size: int,
+                     weight: float) -> np.ndarray:
+    """(T,) float32 action-loss weights: ``weight`` at departure keyframes, 1 elsewhere."""
+    if weight < 1:
+        raise ValueError(f'keyframe weight must be >= 1 (1: uniform), got {weight}')
+    keys = departure_keyframes(state, action, chunk_size)
+    return np.where(keys, np.float32(weight), np.float32(1.0)).astype(np.float32)
