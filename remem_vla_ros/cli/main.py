@@ -150,8 +150,8 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
     import json
 
     from remem_vla_ros.model.config import ConfigError, preset
-    from remem_vla_ros.training.backbone_pretraining import (PretrainConfig, PretrainError,
-                                                             pretrain)
+    from remem_vla_ros.training.backbone_pretraining import pretrain
+    from remem_vla_ros.training.pretrain_config import PretrainConfig, PretrainError
     try:
         policy_config = preset(args.preset)
         config = PretrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
@@ -201,6 +201,7 @@ def _docs(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from remem_vla_ros.sim.tasks import task_options_help, TASKS    # numpy only
+    from remem_vla_ros.training.pretrain_config import PretrainConfig    # stdlib only
     options_help = 'Options per task: ' + '; '.join(task_options_help().splitlines())
 
     def add_task_options(command: argparse.ArgumentParser) -> None:
@@ -384,9 +385,10 @@ def build_parser() -> argparse.ArgumentParser:
                           help='fast-mode episodes per task and variant (100)')
     ablation.add_argument('--ros-episodes', type=int, default=5,
                           help='ros-mode episodes per task, first variant (5; 0 for none)')
-    ablation.add_argument('--backbone-steps', type=int, default=3000,
+    ablation.add_argument('--backbone-steps', type=int, default=PretrainConfig().steps,
                           help='self-supervised pretraining steps of the frozen tiny backbone, '
-                               'shared by all variants (3000; 0 = the seeded random init)')
+                               f'shared by all variants ({PretrainConfig().steps}; 0 = the '
+                               'seeded random init)')
     ablation.add_argument('--train-option', action='append', default=[], metavar='KEY=VALUE',
                           help='extra training override for every variant, repeatable')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
@@ -405,12 +407,16 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument('--out', required=True, help='output directory (must not hold weights)')
     pre.add_argument('--preset', default='tiny', help='model preset whose backbone, cameras '
                      'and image size to use (tiny)')
-    pre.add_argument('--steps', type=int, default=3000, help='optimizer steps (3000)')
-    pre.add_argument('--batch-size', type=int, default=32, help='frames per step (32)')
-    pre.add_argument('--lr', type=float, default=1e-3, help='peak learning rate, cosine (1e-3)')
-    pre.add_argument('--frames', type=int, default=8000,
-                     help='frames held in memory, spread over all episodes (8000)')
-    pre.add_argument('--seed', type=int, default=0, help='seed (0)')
+    recipe = PretrainConfig()
+    pre.add_argument('--steps', type=int, default=recipe.steps,
+                     help=f'optimizer steps ({recipe.steps})')
+    pre.add_argument('--batch-size', type=int, default=recipe.batch_size,
+                     help=f'frames per step ({recipe.batch_size})')
+    pre.add_argument('--lr', type=float, default=recipe.lr,
+                     help=f'peak learning rate, cosine ({recipe.lr:g})')
+    pre.add_argument('--frames', type=int, default=recipe.frames,
+                     help=f'frames held in memory, spread over all episodes ({recipe.frames})')
+    pre.add_argument('--seed', type=int, default=recipe.seed, help=f'seed ({recipe.seed})')
     pre.add_argument('--no-progress', action='store_true', help='no progress bars')
     pre.set_defaults(func=_pretrain_backbone)
 

@@ -82,8 +82,8 @@ def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool) -> P
     if steps == 0:
         return None
     from remem_vla_ros.model.config import preset
-    from remem_vla_ros.training.backbone_pretraining import (RECIPE_FILE, PretrainConfig,
-                                                             pretrain)
+    from remem_vla_ros.training.backbone_pretraining import RECIPE_FILE, pretrain
+    from remem_vla_ros.training.pretrain_config import PretrainConfig
     path = out / 'backbone'
     if not (path / RECIPE_FILE).is_file():
         if path.exists():                    # interrupted: start it over

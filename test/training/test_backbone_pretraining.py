@@ -14,8 +14,8 @@ from remem_vla_ros.cli.main import main
 from remem_vla_ros.model.checkpoint import CheckpointInfo, load_checkpoint, save_checkpoint
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
-from remem_vla_ros.training.backbone_pretraining import (PretrainConfig, PretrainError,
-                                                         pretrain)
+from remem_vla_ros.training.backbone_pretraining import pretrain
+from remem_vla_ros.training.pretrain_config import PretrainConfig, PretrainError
 
 # A few hundred small steps: the image loss needs them before the outputs follow the frames.
 RECIPE = PretrainConfig(steps=300, batch_size=8, lr=3e-3, frames=64, readouts=4,

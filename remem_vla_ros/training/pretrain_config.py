@@ -1,0 +1,41 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""The tiny backbone's pretraining recipe (training/backbone_pretraining.py runs it).
+
+Standard library only, so ``remem-vla pretrain-backbone --help`` reads its defaults from here
+without importing torch.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class PretrainError(ValueError):
+    """Pretraining cannot start; the message names what to fix."""
+
+
+@dataclass(frozen=True)
+class PretrainConfig:
+    """The recipe; every field is in pretrain.json."""
+
+    steps: int = 3000
+    batch_size: int = 32
+    lr: float = 1e-3
+    weight_decay: float = 0.01
+    readouts: int = 48           # R; the tiny policy has 8 + 8 + 32 queries
+    decoded_readouts: int = 4    # how many of the R each sample's image loss decodes (CPU cost)
+    target_size: int = 32        # views are reconstructed at target_size x target_size
+    carry_weight: float = 1.0
+    frames: int = 8000           # the frame bank: this many frames, spread over every episode
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ('steps', 'batch_size', 'readouts', 'decoded_readouts', 'target_size',
+                     'frames'):
+            if getattr(self, name) < 1:
+                raise PretrainError(f'{name} must be >= 1, got {getattr(self, name)}')
+        if self.decoded_readouts > self.readouts:
+            raise PretrainError(f'decoded_readouts ({self.decoded_readouts}) must be <= '
+                                f'readouts ({self.readouts})')
+        if self.lr <= 0:
+            raise PretrainError(f'lr must be > 0, got {self.lr}')
