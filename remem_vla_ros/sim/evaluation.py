@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any, Callable
 
 import numpy as np
@@ -91,7 +92,7 @@ class _ExpertChunks:
                  chunk_size: int = 30) -> None:
         plan = make_episode(scene.episode.task, scene.episode.seed, **(options or {}))
         self.expert = Expert(plan, kinematics, POLICY_HZ)
-        self.info = type('Info', (), {'fps': POLICY_HZ})()
+        self.info = SimpleNamespace(fps=POLICY_HZ)       # what the controller reads
         self.chunk_size = chunk_size
         self.tick = 0
 
@@ -164,11 +165,9 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
     arm = MockArm(MockArmConfig())
     if policy in ('expert', 'memoryless-oracle'):
         actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options)
-    elif policy == 'expert-chunks':
-        actor = _CheckpointPolicy(_ExpertChunks(scene, kinematics, options), scene,
-                                  max_duration_s or episode_duration(task, seed, options,
-                                                                     kinematics))
     else:
+        if policy == 'expert-chunks':
+            runner = _ExpertChunks(scene, kinematics, options)
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
             task, seed, options, kinematics), on_tick)
     steps = int(actor.duration * CONTROL_HZ)
