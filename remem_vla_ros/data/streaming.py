@@ -94,7 +94,8 @@ class SlotStreamer:
                                        thread_name_prefix='slot-decode')
         self.started = False
         self.start_draws = 0                         # episodes drawn for the start slots
-        self.prefixes: dict[int, EpisodeData] = {}   # start slots: episode -> its first frames
+        # Start slots: episode -> its first frames and its loss weights (they come back often).
+        self.prefixes: dict[int, tuple[EpisodeData, np.ndarray]] = {}
 
     def _queue(self, pass_index: int) -> list[int]:
         """This rank's share of pass ``pass_index``: the same shuffle on every rank, dealt
@@ -116,14 +117,21 @@ class SlotStreamer:
     def _decode(self, data: EpisodeData, t: int) -> np.ndarray:
         return np.stack([decode_bytes(data.images[c][t]) for c in self.cameras])  # (V, H, W, 3)
 
-    def _read(self, slot: _Slot, episode: int) -> EpisodeData:
+    def _weights(self, data: EpisodeData) -> np.ndarray:
+        return keyframe_weights(data.state, data.action, self.config.chunk_size,
+                                self.config.keyframe_weight)
+
+    def _read(self, slot: _Slot, episode: int) -> tuple[EpisodeData, np.ndarray]:
+        """The episode and its per-frame action-loss weights."""
         if not slot.start:
-            return self.dataset.read_episode(episode)
+            data = self.dataset.read_episode(episode)
+            return data, self._weights(data)
         if episode not in self.prefixes:      # keep only the frames a start slot decodes
             data = self.dataset.read_episode(episode)
             keep = self.config.start_frames
-            self.prefixes[episode] = EpisodeData({c: v[:keep] for c, v in data.images.items()},
-                                                 data.state, data.action, data.task)
+            self.prefixes[episode] = (EpisodeData({c: v[:keep] for c, v in data.images.items()},
+                                                  data.state, data.action, data.task),
+                                      self._weights(data))
         return self.prefixes[episode]
 
     def _draw_start_episode(self) -> int:
@@ -136,11 +144,9 @@ class SlotStreamer:
 
     def _load(self, slot: _Slot, episode: int, frame: int) -> None:
         slot.episode, slot.frame = episode, frame
-        slot.data = self._read(slot, episode)
+        slot.data, slot.weights = self._read(slot, episode)
         slot.end = slot.data.length if not slot.start else \
             min(slot.data.length, self.config.start_frames)
-        slot.weights = keyframe_weights(slot.data.state, slot.data.action,
-                                        self.config.chunk_size, self.config.keyframe_weight)
         slot.pending = {}
         camera = self.config.pop_camera
         if camera is not None and self.config.pop_target == 'first':

@@ -66,14 +66,12 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
         instructions.append(scene.episode.instruction)
     images = resize(torch.from_numpy(np.stack(images)), config.image_size)
     state = torch.tensor([*HOME, 0.0], dtype=torch.float32)
-    trace = policy.trace({'images': images, 'instructions': instructions,
-                          'state': state.expand(len(PADS), -1)},
-                         policy.initial_memory(len(PADS)))
+    first = {'images': images, 'instructions': instructions, 'state': state.expand(len(PADS), -1)}
+    trace = policy.trace(first, policy.initial_memory(len(PADS)))
     memory = policy.initial_memory(len(PADS))
-    held = {'images': images, 'instructions': instructions, 'state': state.expand(len(PADS), -1)}
     remembered = {}
     for tick in range(1, config.memory.chunk_interval + 2):
-        _, memory, _ = policy.sample_actions(held, memory, steps=1)    # the chunk is not used
+        _, memory, _ = policy.sample_actions(first, memory, steps=1)   # the chunk is not used
         if tick in (6, config.memory.chunk_interval + 1):
             remembered[f'after_{tick}_ticks'] = {'frame': _relative(memory.frame),
                                                  'chunk': _relative(memory.chunk)}
