@@ -27,6 +27,7 @@ policy_node:
       command_threshold: 0.5
       command_hysteresis: 0.2
       command_min_hold_s: 0.5
+    execute_ticks: 1
     rate_hz: 0.0
     allow_rate_mismatch: false
     device: cpu

@@ -112,6 +112,10 @@ def _eval(args: argparse.Namespace) -> int:
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
+    if args.execute_ticks is not None and args.execute_ticks < 1:
+        print(f'remem-vla eval: --execute-ticks must be >= 1, got {args.execute_ticks}',
+              file=sys.stderr)
+        return 2
     options = _task_options(args, 'eval')
     if options is None:
         return 2
@@ -120,7 +124,8 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         run = evaluate
     result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
-                 progress=not args.no_progress, max_duration_s=args.max_duration)
+                 progress=not args.no_progress, max_duration_s=args.max_duration,
+                 execute_ticks=args.execute_ticks)
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + '\n')
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
@@ -354,6 +359,9 @@ def build_parser() -> argparse.ArgumentParser:
                           'real time)')
     evaluate.add_argument('--max-duration', type=float, metavar='S',
                           help='seconds per checkpoint episode (default: the demo\'s length)')
+    evaluate.add_argument('--execute-ticks', type=int, metavar='N',
+                          help='ticks each chunk is followed before the next replaces it '
+                          '(policy_node\'s execute_ticks; default: its default)')
     evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
     add_task_options(evaluate)
     evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '

@@ -20,6 +20,7 @@ overrides (key=value, any field of the preset; model.* overrides the model prese
   model.memory.levels=frame model.memory.propagation=ema_anchor model.image_head.enabled=false
   start_slots=4 start_frames=10   extra slots that walk only episodes' first frames
   keyframe_weight=10              action-loss weight where the arm rests before a move
+  model.use_state=true model.action_frame=relative   the head models chunk minus joint state
 
 examples:
   remem-vla train --config config/train/tiny.yaml dataset=ds out=runs/tiny steps=2000

@@ -5,6 +5,8 @@
     enabled? -- no --> hold (nothing published; a moving arm gets one braking trajectory)
     inputs fresh? -- no --> hold, the model does not run: the episode clock pauses
     model chunk (K, 7) --> finite? -- no --> hold, the tick's memory update is rolled back
+    still executing a chunk younger than execute_ticks? -- yes --> keep it (the model ran:
+        memory saw the frame), gripper from that chunk's row for this tick
     first target near the commanded state? -- no --> reject the chunk, hold
     clamp targets to the URDF limits (counted) --> ruckig from the last commanded state
     --> trajectory (ends at rest) + gripper command (hysteresis, only on change)
@@ -35,6 +37,14 @@ class ControllerConfig:
     gripper_threshold: float = 0.5
     gripper_hysteresis: float = 0.2
     gripper_min_hold_s: float = 0.5   # no gripper change sooner than this after the last
+    # Ticks each executed chunk is followed before the next one replaces it (Diffusion
+    # Policy's action horizon). 1 = replan every tick. The model still runs every tick, so
+    # memory sees every frame; only the command waits.
+    execute_ticks: int = 1
+
+    def __post_init__(self) -> None:
+        if self.execute_ticks < 1:
+            raise ValueError(f'execute_ticks must be >= 1, got {self.execute_ticks}')
 
 
 @dataclass
@@ -62,6 +72,8 @@ class TickResult:
 class _Commanded:
     trajectory: Trajectory
     start: float
+    chunk: np.ndarray | None = None     # the chunk it executes (None: a brake)
+    ticks: int = 0                      # ticks since it was published
 
 
 class PolicyController:
@@ -81,7 +93,7 @@ class PolicyController:
         self.commanded: _Commanded | None = None
         self.braking = False             # the commanded trajectory is a hold's brake
         self.gripper = GripperCommander(config.gripper_threshold, config.gripper_hysteresis,
-                                        config.gripper_min_hold_s)
+                                        config.gripper_min_hold_s, config.fps)
         self.counters: Counter[str] = Counter()
 
     def commanded_motion(self, now: float, measured: np.ndarray | None) -> JointMotion | None:
@@ -124,6 +136,8 @@ class PolicyController:
             held = self.hold(now, 'non_finite')
             held.chunk = chunk
             return held
+        if self._following(now):
+            return self._follow(result, now)
         if self.clock is not None:
             now = self.clock()
         start = self.commanded_motion(now, inputs.joint_positions)
@@ -146,14 +160,36 @@ class PolicyController:
             held.chunk = chunk
             return held
         result.smoothing_ms = (time.perf_counter() - began) * 1e3
-        self.commanded = _Commanded(trajectory, now)
+        self.commanded = _Commanded(trajectory, now, chunk)
         self.braking = False
         result.trajectory = trajectory
-        result.gripper = self.gripper.update(float(chunk[0, 6]), now) \
-            if chunk.shape[1] > 6 else None
+        result.gripper = self._command_gripper(chunk, 0, now)
         self.counters['executed'] += 1
         return result
 
+    def _following(self, now: float) -> bool:
+        """Is the last executed chunk still within its execute_ticks (and not braked)?"""
+        c = self.commanded
+        if c is None or c.chunk is None or self.braking:
+            return False
+        c.ticks += 1
+        return c.ticks < self.config.execute_ticks and c.ticks < len(c.chunk)
+
+    def _follow(self, result: TickResult, now: float) -> TickResult:
+        """Keep executing the commanded chunk; its row for this tick sets the gripper."""
+        c = self.commanded
+        result.gripper = self._command_gripper(c.chunk, c.ticks, now)
+        self.counters['followed'] += 1
+        return result
+
+    def _command_gripper(self, chunk: np.ndarray, row: int, now: float) -> float | None:
+        if chunk.shape[1] <= 6:
+            return None
+        return self.gripper.update(float(chunk[row, 6]), now, chunk[row + 1:, 6])
+
     def reset(self) -> None:
-        """A new episode: the gripper's state is unknown again; the arm keeps its command."""
+        """A new episode: the gripper's state is unknown again; the arm keeps its command, but
+        the next tick replans (the old chunk was decided by the old episode's memory)."""
         self.gripper.reset()
+        if self.commanded is not None:
+            self.commanded.chunk = None

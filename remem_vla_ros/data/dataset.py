@@ -125,21 +125,32 @@ class LeRobotDataset:
             self._file_starts[path] = groups
         return self._file_starts[path]
 
-    def read_episode(self, episode: int) -> EpisodeData:
-        """All of an episode's rows (images encoded), read group by group in order."""
+    def _episode_tables(self, episode: int, columns: list[str]) -> Iterator[Any]:
+        """The episode's rows of ``columns``, one pyarrow table per row group, in order."""
         row = self.episodes[episode]
         path = self._data_file(row)
         start, stop = row['dataset_from_index'], row['dataset_to_index']
-        cams = [CAMERA_PREFIX + c for c in self.camera_names]
         file = pq.ParquetFile(path)
-        images: dict[str, list[bytes]] = {c: [] for c in self.camera_names}
-        state, action = [], []
         for g, (first, rows) in enumerate(self._row_groups(path)):
             if first + rows <= start or first >= stop:
                 continue
-            table = file.read_row_group(g, columns=[*cams, 'observation.state', 'action'])
             lo, hi = max(start - first, 0), min(stop - first, rows)
-            table = table.slice(lo, hi - lo)
+            yield file.read_row_group(g, columns=columns).slice(lo, hi - lo)
+
+    def read_state_action(self, episode: int) -> tuple[np.ndarray, np.ndarray]:
+        """An episode's state and action columns, (T, S) and (T, A) float32, no images."""
+        tables = list(self._episode_tables(episode, ['observation.state', 'action']))
+        return tuple(np.concatenate([np.asarray(t[name].to_pylist(), np.float32)
+                                     for t in tables]) for name in ('observation.state',
+                                                                    'action'))
+
+    def read_episode(self, episode: int) -> EpisodeData:
+        """All of an episode's rows (images encoded), read group by group in order."""
+        row = self.episodes[episode]
+        cams = [CAMERA_PREFIX + c for c in self.camera_names]
+        images: dict[str, list[bytes]] = {c: [] for c in self.camera_names}
+        state, action = [], []
+        for table in self._episode_tables(episode, [*cams, 'observation.state', 'action']):
             for c in self.camera_names:
                 images[c] += [v['bytes'] for v in table[CAMERA_PREFIX + c].to_pylist()]
             state.append(np.asarray(table['observation.state'].to_pylist(), np.float32))
@@ -147,27 +158,18 @@ class LeRobotDataset:
         data = EpisodeData(images=images, state=np.concatenate(state),
                            action=np.concatenate(action), task=row['tasks'][0])
         if data.length != row['length']:
-            raise DatasetError(f'{path}: episode {episode} has {data.length} rows, its '
-                               f'metadata says {row["length"]}')
+            raise DatasetError(f'{self._data_file(row)}: episode {episode} has {data.length} '
+                               f'rows, its metadata says {row["length"]}')
         return data
 
     def frames(self, episode: int, decode: bool = True,
                columns: list[str] | None = None) -> Iterator[Frame]:
         """The episode's frames in order, reading one row group at a time."""
-        row = self.episodes[episode]
-        path = self._data_file(row)
-        start, stop = row['dataset_from_index'], row['dataset_to_index']
-        task = row['tasks'][0]
+        task = self.episodes[episode]['tasks'][0]
         cams = self.camera_names
         wanted = columns or [CAMERA_PREFIX + c for c in cams] + [
             'observation.state', 'action', 'frame_index', 'timestamp', 'index']
-        file = pq.ParquetFile(path)
-        for g, (first, rows) in enumerate(self._row_groups(path)):
-            if first + rows <= start or first >= stop:
-                continue
-            table = file.read_row_group(g, columns=wanted)
-            lo, hi = max(start - first, 0), min(stop - first, rows)
-            table = table.slice(lo, hi - lo)
+        for table in self._episode_tables(episode, wanted):
             state = np.asarray(table['observation.state'].to_pylist(), dtype=np.float32)
             action = np.asarray(table['action'].to_pylist(), dtype=np.float32)
             frame_index = table['frame_index'].to_pylist()

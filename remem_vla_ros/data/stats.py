@@ -30,6 +30,24 @@ def compute_stats(values: np.ndarray) -> dict[str, list]:
     return out
 
 
+def chunk_range(state: np.ndarray, action: np.ndarray, chunk_size: int,
+                relative_joints: int) -> dict[str, list]:
+    """Per chunk step and dimension, the min and max of one episode's action chunks with the
+    first ``relative_joints`` dimensions relative to the state they start from: the stats of
+    what the diffusion head models with action_frame 'relative'. Chunks are those training
+    streams, ``action[t : t + K]`` with the last action repeated past the end.
+
+    :return: ``{'min': (K, A), 'max': (K, A)}`` as nested lists; combine episodes with an
+        elementwise min and max.
+    """
+    state, action = np.asarray(state, np.float64), np.asarray(action, np.float64)
+    steps = np.minimum(np.arange(len(action))[:, None] + np.arange(chunk_size),
+                       len(action) - 1)                                        # (T, K)
+    chunks = action[steps]                                                     # (T, K, A)
+    chunks[..., :relative_joints] -= state[:, None, :relative_joints]
+    return {'min': chunks.min(0).tolist(), 'max': chunks.max(0).tolist()}
+
+
 def image_stats(pixels: np.ndarray, frames: int) -> dict[str, list]:
     """uint8 (M, 3) pixel samples -> per-channel stats in [0, 1], shaped (3, 1, 1) like
     LeRobot's; count is the number of frames they were sampled from."""

@@ -214,6 +214,9 @@ class ImageHeadConfig:
         _check(self.loss_weight >= 0, 'image_head.loss_weight must be >= 0')
 
 
+ACTION_FRAMES = ('absolute', 'relative')
+
+
 @dataclass(frozen=True)
 class PolicyConfig:
     """The whole ReMem-VLA model and the interface it was trained for."""
@@ -229,6 +232,10 @@ class PolicyConfig:
     action_dim: int = 7             # 6 absolute joint positions + binary gripper
     use_state: bool = False         # proprioception (observation.state) as an extra input
     state_dim: int = 7
+    # What the diffusion head models for the joints: 'absolute' positions, or 'relative' to
+    # the current joint state (chunk minus state, normalised per chunk step). The chunk it
+    # outputs is absolute joint positions either way; the gripper stays absolute.
+    action_frame: str = 'absolute'
 
     def __post_init__(self) -> None:
         _check(len(self.camera_names) >= 1 and len(set(self.camera_names)) == len(
@@ -247,6 +254,17 @@ class PolicyConfig:
                f'image_size ({self.image_size}) must be a multiple of '
                f'{2 * self.backbone.patch_size} (patch {self.backbone.patch_size} x merge 2)')
         _check(self.action_dim >= 1 and self.state_dim >= 1, 'action_dim, state_dim must be >= 1')
+        _check(self.action_frame in ACTION_FRAMES, f'action_frame must be one of '
+               f'{ACTION_FRAMES}, got {self.action_frame!r}')
+        _check(self.action_frame == 'absolute' or (
+            self.use_state and self.state_dim >= self.relative_joints >= 1),
+            f"action_frame 'relative' needs use_state and state_dim >= {self.relative_joints} "
+            '(the joints come first in both state and action)')
+
+    @property
+    def relative_joints(self) -> int:
+        """Leading action dimensions that are joints (all but the gripper, the last)."""
+        return self.action_dim - 1
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

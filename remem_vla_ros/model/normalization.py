@@ -16,17 +16,23 @@ EPS = 1e-6
 
 
 class RangeNormalizer(nn.Module):
-    """x in [min, max] <-> [-1, 1] per dimension; min/max are buffers (saved, not trained)."""
+    """x in [min, max] <-> [-1, 1] per dimension; min/max are buffers (saved, not trained).
 
-    def __init__(self, dim: int, low: Sequence[float] | None = None,
-                 high: Sequence[float] | None = None) -> None:
+    ``dim`` is the trailing shape the stats cover: an int (one range per feature) or a tuple,
+    e.g. (K, A) for one range per chunk step and feature (relative actions: step 0 moves
+    millimetres, step 29 decimetres, and each gets the whole [-1, 1]).
+    """
+
+    def __init__(self, dim: int | tuple[int, ...], low: Sequence | None = None,
+                 high: Sequence | None = None) -> None:
         super().__init__()
-        low = torch.full((dim,), -1.0) if low is None else torch.tensor(low, dtype=torch.float32)
-        high = torch.full((dim,), 1.0) if high is None else torch.tensor(high,
-                                                                          dtype=torch.float32)
-        if low.shape != (dim,) or high.shape != (dim,) or bool((high < low).any()):
-            raise ValueError(f'normalisation stats must be {dim} values with max >= min, got '
-                             f'min={low.tolist()} max={high.tolist()}')
+        shape = (dim,) if isinstance(dim, int) else tuple(dim)
+        low = torch.full(shape, -1.0) if low is None else torch.tensor(low, dtype=torch.float32)
+        high = torch.full(shape, 1.0) if high is None else torch.tensor(high,
+                                                                         dtype=torch.float32)
+        if low.shape != shape or high.shape != shape or bool((high < low).any()):
+            raise ValueError(f'normalisation stats must have shape {shape} with max >= min, '
+                             f'got min={low.tolist()} max={high.tolist()}')
         self.register_buffer('low', low)
         self.register_buffer('high', high)
 

@@ -64,8 +64,26 @@ class ReMemVLA(nn.Module):
                                       config.state_dim if config.use_state else None)
         self.image_head = (PastImageHead(config.image_head, config.connector.width)
                            if config.image_head.enabled else None)
-        self.action_normalizer = RangeNormalizer(config.action_dim)
+        self.action_normalizer = RangeNormalizer(self._action_stats_shape)
         self.state_normalizer = RangeNormalizer(config.state_dim)
+
+    @property
+    def _action_stats_shape(self) -> int | tuple[int, int]:
+        """Relative chunks get a range per chunk step (see RangeNormalizer)."""
+        c = self.config
+        return (c.action_head.chunk_size, c.action_dim) if c.action_frame == 'relative' \
+            else c.action_dim
+
+    def _shift_joints(self, chunk: torch.Tensor, state: torch.Tensor | None,
+                      sign: int) -> torch.Tensor:
+        """The chunk's joints minus (sign -1) or plus (+1) the current joint state: between
+        the robot's absolute chunk and what the head models (identity when 'absolute')."""
+        if self.config.action_frame == 'absolute':
+            return chunk
+        joints = self.config.relative_joints
+        offset = torch.zeros_like(chunk[:, :1])
+        offset[..., :joints] = state[:, None, :joints].to(chunk.dtype)
+        return chunk + sign * offset
 
     # -- memory ------------------------------------------------------------------------------
 
@@ -78,8 +96,10 @@ class ReMemVLA(nn.Module):
 
     def set_normalization(self, action: dict[str, list[float]],
                           state: dict[str, list[float]] | None = None) -> None:
-        """Dataset stats ``{'min': [...], 'max': [...]}``; they travel in the checkpoint."""
-        self.action_normalizer = RangeNormalizer(self.config.action_dim, action['min'],
+        """Dataset stats ``{'min': [...], 'max': [...]}``; they travel in the checkpoint. For
+        action_frame 'relative' the action stats are per chunk step, (K, A) nested lists
+        (``data.stats.chunk_range``)."""
+        self.action_normalizer = RangeNormalizer(self._action_stats_shape, action['min'],
                                                  action['max']).to(self.action_queries.device)
         if state is not None:
             self.state_normalizer = RangeNormalizer(self.config.state_dim, state['min'],
@@ -152,8 +172,9 @@ class ReMemVLA(nn.Module):
         (f_action, f_hindsight, _, _), new_memory = self._tick(images, batch['instructions'],
                                                                memory)
         cond = self.action_head.condition(f_action, self._state(batch, B))
+        target = self._shift_joints(actions.float(), batch.get('state'), -1)
         action_loss = self.action_head.loss(
-            self.action_normalizer.normalize(actions.float()).clamp(-1, 1), mask, cond,
+            self.action_normalizer.normalize(target).clamp(-1, 1), mask, cond,
             batch.get('loss_weight'))
         image_loss = torch.zeros((), device=action_loss.device)
         if self.image_head is not None and batch.get('pop_target') is not None:
@@ -184,8 +205,8 @@ class ReMemVLA(nn.Module):
         (f_action, f_hindsight, _, _), new_memory = self._tick(
             images, observation['instructions'], memory)
         cond = self.action_head.condition(f_action, self._state(observation, images.shape[0]))
-        chunk = self.action_normalizer.unnormalize(
-            self.action_head.sample(cond, generator, steps))
+        chunk = self._shift_joints(self.action_normalizer.unnormalize(
+            self.action_head.sample(cond, generator, steps)), observation.get('state'), +1)
         extras: dict[str, torch.Tensor] = {}
         if return_pop and self.image_head is not None:
             pop = self.image_head(f_hindsight)

@@ -59,12 +59,16 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  options: dict[str, Any] | None = None, checkpoint: str | None = None,
                  progress: bool = True, max_duration_s: float | None = None,
                  log_dir: Path | None = None, strips: Path | None = None,
-                 graph: SimGraph | None = None) -> dict[str, Any]:
+                 graph: SimGraph | None = None, execute_ticks: int | None = None
+                 ) -> dict[str, Any]:
     """:param strips: write an image strip of each episode's third-person view here.
     :param graph: a running SimGraph to use (its policy_node if it has one), e.g. to run
-        several tasks on one set of processes; None starts one for these episodes."""
+        several tasks on one set of processes; None starts one for these episodes.
+    :param execute_ticks: policy_node's execute_ticks for a graph started here (None: its
+        default)."""
     if graph is None:
-        with SimGraph(task, log_dir=log_dir,
+        parameters = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
+        with SimGraph(task, log_dir=log_dir, policy_parameters=parameters,
                       checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
             return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
                                 max_duration_s, log_dir, strips, graph)

@@ -82,8 +82,11 @@ PARAMETERS = (
                   min_value=0.0, max_value=1.0),
     ParameterSpec('gripper.command_min_hold_s', 0.5,
                   'no gripper change sooner than this after the last (a chunk resampled while '
-                  'the arm rests must not reopen a closing gripper)', min_value=0.0,
-                  max_value=10.0),
+                  'the arm rests must not reopen a closing gripper), nor one the chunk itself '
+                  'reverts within this time', min_value=0.0, max_value=10.0),
+    ParameterSpec('execute_ticks', 1, 'ticks each executed chunk is followed before the next '
+                  'one replaces it (the model still runs every tick, so memory sees every '
+                  'frame); 1 = replan every tick', min_value=1, max_value=1000),
     ParameterSpec('rate_hz', 0.0, 'tick rate, Hz; 0 = the checkpoint\'s fps (its memory clock)',
                   min_value=0.0, max_value=100.0),
     ParameterSpec('allow_rate_mismatch', False, 'run at a rate_hz other than the checkpoint\'s '
@@ -169,6 +172,9 @@ def validate(values: dict[str, Any], info) -> float:
         raise StartupError(f'rate_hz {rate:g} differs from the checkpoint\'s fps {info.fps:g}: '
                            f'its memory advances once per frame at that rate; set '
                            f'allow_rate_mismatch:=true to run anyway')
+    if values['execute_ticks'] > info.chunk_size:
+        raise StartupError(f'execute_ticks {values["execute_ticks"]} is longer than the '
+                           f'checkpoint\'s chunk of {info.chunk_size} steps')
     return rate
 
 
@@ -241,7 +247,8 @@ class PolicyNode(Node):
                 max_jerk=values['limits.max_jerk_rad_s3']),
             gripper_threshold=values['gripper.command_threshold'],
             gripper_hysteresis=values['gripper.command_hysteresis'],
-            gripper_min_hold_s=values['gripper.command_min_hold_s']),
+            gripper_min_hold_s=values['gripper.command_min_hold_s'],
+            execute_ticks=values['execute_ticks']),
             self.runner.infer, self.runner.rollback, clock=time.monotonic)
         self.controller.enabled = values['auto_start']
         self.first_point_s = values['smoothing.first_point_s']

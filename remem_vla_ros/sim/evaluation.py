@@ -16,6 +16,7 @@ TAIL_S), unless ``max_duration_s`` says otherwise.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -116,13 +117,16 @@ class _CheckpointPolicy:
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
 
     def __init__(self, runner, scene: Scene, duration_s: float,
-                 on_tick: Callable[..., None] | None = None) -> None:
+                 on_tick: Callable[..., None] | None = None,
+                 execute_ticks: int | None = None) -> None:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
         runner.reset(scene.episode.instruction)
-        self.controller = PolicyController(ControllerConfig(fps=runner.info.fps),
-                                           runner.infer, runner.rollback)
+        config = ControllerConfig(fps=runner.info.fps)
+        if execute_ticks is not None:
+            config = dataclasses.replace(config, execute_ticks=execute_ticks)
+        self.controller = PolicyController(config, runner.infer, runner.rollback)
         self.controller.enabled = True
         self.duration = duration_s
         self.on_tick = on_tick
@@ -152,13 +156,16 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 runner=None, kinematics: UR5Kinematics | None = None,
                 max_duration_s: float | None = None,
                 observer: Callable[[float, Any, Scene], None] | None = None,
-                on_tick: Callable[..., None] | None = None) -> Outcome:
+                on_tick: Callable[..., None] | None = None,
+                execute_ticks: int | None = None) -> Outcome:
     """One closed-loop episode in fast mode.
 
     :param observer: called after every control step with (time, the arm's state, the scene),
         e.g. to record the episode as a bag (sim/fast_demos.py).
     :param on_tick: checkpoint policies: called after every policy tick with (time, frames,
         TickResult with the POP image, PolicyRunner), e.g. to inspect memory.
+    :param execute_ticks: checkpoint policies: ControllerConfig.execute_ticks (None: its
+        default).
     """
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
@@ -169,7 +176,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         if policy == 'expert-chunks':
             runner = _ExpertChunks(scene, kinematics, options)
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
-            task, seed, options, kinematics), on_tick)
+            task, seed, options, kinematics), on_tick, execute_ticks)
     steps = int(actor.duration * CONTROL_HZ)
     # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
     # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).
@@ -193,7 +200,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
 
 def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
              options: dict[str, Any] | None = None, checkpoint: str | None = None,
-             progress: bool = True, max_duration_s: float | None = None) -> dict[str, Any]:
+             progress: bool = True, max_duration_s: float | None = None,
+             execute_ticks: int | None = None) -> dict[str, Any]:
     """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result."""
     from tqdm import tqdm
 
@@ -202,7 +210,8 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
     if policy == 'checkpoint':
         from remem_vla_ros.inference.runner import PolicyRunner
         runner = PolicyRunner(checkpoint)
-    outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics, max_duration_s)
+    outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics, max_duration_s,
+                            execute_ticks=execute_ticks)
                 for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress)]
     return summarize(task, policy if policy != 'checkpoint' else checkpoint, 'fast', outcomes)
 

@@ -159,7 +159,7 @@ class Trainer:
         torch.manual_seed(config.seed)
         self.policy = ReMemVLA(c).to(self.device)
         stats = self.dataset.stats
-        self.policy.set_normalization(stats['action'], stats['observation.state'])
+        self.policy.set_normalization(self._action_stats(stats), stats['observation.state'])
         self.params = self.policy.trainable_parameters()
         self.optimizer = torch.optim.AdamW(self.params, lr=config.lr,
                                            weight_decay=config.weight_decay)
@@ -181,6 +181,18 @@ class Trainer:
         torch.manual_seed(config.seed * 1000 + self.world.rank + 1)
         if config.resume:
             self._resume()
+
+    def _action_stats(self, stats: dict[str, Any]) -> dict[str, Any]:
+        """The dataset's action stats, or for action_frame 'relative' the per-step range of
+        the relative chunks, over every episode (as the dataset's own stats are)."""
+        c = self.policy_config
+        if c.action_frame == 'absolute':
+            return stats['action']
+        from remem_vla_ros.data.stats import chunk_range
+        parts = [chunk_range(*self.dataset.read_state_action(e), c.action_head.chunk_size,
+                             c.relative_joints) for e in range(self.dataset.num_episodes)]
+        return {'min': np.min([p['min'] for p in parts], 0).tolist(),
+                'max': np.max([p['max'] for p in parts], 0).tolist()}
 
     # -- checkpoints -------------------------------------------------------------------------
 

@@ -64,12 +64,12 @@ class FakeModel:
         self.rollbacks += 1
 
 
-def make(**safety):
+def make(execute_ticks=1, **safety):
     from remem_vla_ros.control.safety import SafetyConfig
     model = FakeModel()
     controller = PolicyController(ControllerConfig(safety=SafetyConfig(**safety),
-                                                   smoothing=LIMITS), model.infer,
-                                  model.rollback)
+                                                   smoothing=LIMITS, execute_ticks=execute_ticks),
+                                  model.infer, model.rollback)
     controller.enabled = True
     return controller, model
 
@@ -160,6 +160,16 @@ def test_a_gripper_change_is_held_at_least_min_hold():
     assert g.update(0.9, 0.75) == 1.0
 
 
+def test_a_gripper_change_the_chunk_reverts_within_min_hold_is_not_taken():
+    """Measured in a spatial episode: closed at the grasp, the next chunk said "open for four
+    frames, then close" (0.05 0.06 0.08 0.24 0.91 ...) and, read row by row, reopened it."""
+    g = GripperCommander(0.5, 0.2, min_hold_s=0.5, fps=10.0)
+    assert g.update(0.9, 0.0) == 1.0
+    assert g.update(0.05, 1.0, ahead=[0.06, 0.08, 0.24, 0.91, 1.0]) is None   # a blip
+    assert g.closed
+    assert g.update(0.05, 1.1, ahead=[0.06, 0.08, 0.24, 0.2, 0.91]) == 0.0    # kept 0.5 s
+
+
 @pytest.mark.parametrize('reason', ['stale', 'disabled'])
 def test_holding_never_commands_a_jump(reason):
     controller, _ = make()
@@ -187,3 +197,45 @@ def test_a_ruckig_failure_holds_instead_of_raising(monkeypatch):
     result = controller.tick(inputs(0.0))
     assert result.hold == 'smoothing_failed' and result.trajectory is None
     assert controller.counters['hold.smoothing_failed'] == 1
+
+
+def test_execute_ticks_follows_a_chunk_while_the_model_sees_every_frame():
+    controller, model = make(execute_ticks=4)
+    published = [controller.tick(inputs(k * 0.1)).trajectory is not None for k in range(9)]
+    assert published == [True, False, False, False, True, False, False, False, True]
+    assert model.calls == 9                          # memory saw every frame
+    assert controller.counters['followed'] == 6 and controller.counters['executed'] == 3
+
+
+def test_execute_ticks_sets_the_gripper_from_the_followed_chunk_row():
+    controller, model = make(execute_ticks=5)
+    # The followed chunk opens for two rows, then closes. Every later chunk says "closed" in
+    # its row 0 (FakeModel), so a controller that read the newest chunk would close at tick 1.
+    model.next = lambda chunk: np.c_[chunk[:, :6], np.r_[np.zeros(2), np.ones(28)]]
+    commands = [controller.tick(inputs(k * 0.1)).gripper for k in range(4)]
+    assert commands == [0.0, None, 1.0, None]     # the first decision starts no hold
+
+
+@pytest.mark.parametrize('interruption', ['stale', 'reset'])
+def test_execute_ticks_replans_after_a_hold_or_a_new_episode(interruption):
+    controller, model = make(execute_ticks=10)
+    controller.tick(inputs(0.0))
+    if interruption == 'stale':
+        assert controller.tick(inputs(0.1, camera_age=5.0)).hold.startswith('stale')
+    else:
+        controller.reset()
+    assert controller.tick(inputs(0.2)).trajectory is not None    # no stale chunk followed
+
+
+def test_execute_ticks_still_rejects_a_non_finite_chunk():
+    controller, model = make(execute_ticks=10)
+    controller.tick(inputs(0.0))
+    model.next = lambda chunk: np.full_like(chunk, np.inf)
+    result = controller.tick(inputs(0.1))
+    assert result.hold == 'non_finite' and model.rollbacks == 1
+    assert result.trajectory is not None and np.all(result.trajectory.qd[-1] == 0)   # brakes
+
+
+def test_execute_ticks_below_one_is_refused():
+    with pytest.raises(ValueError, match='execute_ticks'):
+        ControllerConfig(execute_ticks=0)

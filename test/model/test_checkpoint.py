@@ -128,3 +128,17 @@ def test_a_checkpoint_from_before_a_new_config_field_still_loads(tmp_path):
     assert info.config.action_head.noise_samples == 1
     for name, tensor in policy.state_dict().items():
         assert torch.equal(tensor, loaded.state_dict()[name]), name
+
+
+def test_a_relative_frame_checkpoint_round_trips_its_per_step_stats(tmp_path):
+    torch.manual_seed(0)
+    policy = ReMemVLA(small_config(**{'use_state': True, 'action_frame': 'relative'}))
+    K = policy.config.action_head.chunk_size
+    policy.set_normalization({'min': [[-0.1 * (k + 1)] * 6 + [0.0] for k in range(K)],
+                              'max': [[0.1 * (k + 1)] * 6 + [1.0] for k in range(K)]},
+                             {'min': [-2.0] * 6 + [0.0], 'max': [2.0] * 6 + [1.0]})
+    save_checkpoint(policy, tmp_path / 'ckpt', CheckpointInfo(policy.config, fps=10.0))
+    loaded, _ = load_checkpoint(tmp_path / 'ckpt')
+    for a, b in zip(outputs(policy.eval()), outputs(loaded)):
+        assert torch.equal(a, b)
+    assert loaded.action_normalizer.high.shape == (K, 7)

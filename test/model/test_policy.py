@@ -211,3 +211,50 @@ def test_loss_weights_are_a_weighted_mean_over_samples():
     torch.testing.assert_close(loss(batch, weights), loss(other, weights))
     torch.testing.assert_close(loss(batch, weights), loss(batch, weights * 7))
     assert not torch.allclose(loss(batch, torch.ones(3)), loss(other, torch.ones(3)))
+
+
+def relative_policy():
+    policy = build(**{'use_state': True, 'action_frame': 'relative'})
+    K = policy.config.action_head.chunk_size
+    low = [[-0.01 * (k + 1)] * 6 + [0.0] for k in range(K)]   # step k moves up to 1 cm/step
+    high = [[0.02 * (k + 1)] * 6 + [1.0] for k in range(K)]
+    policy.set_normalization({'min': low, 'max': high},
+                             {'min': [-3.0] * 6 + [0.0], 'max': [3.0] * 6 + [1.0]})
+    return policy, torch.tensor(low), torch.tensor(high)
+
+
+def test_relative_frame_adds_the_joint_state_to_what_the_head_samples(monkeypatch):
+    """action_frame 'relative': the head models chunk minus joint state, normalised per chunk
+    step; the robot still gets absolute joint positions, the gripper unshifted."""
+    policy, low, high = relative_policy()
+    batch = fake_batch(policy.config)
+    monkeypatch.setattr(policy.action_head, 'sample',
+                        lambda cond, generator=None, steps=None: torch.zeros(
+                            cond.shape[0], low.shape[0], low.shape[1]))   # the range centres
+    chunk, _, _ = policy.sample_actions(batch, policy.initial_memory(3))
+    centre = (low + high) / 2
+    expected = centre.expand(3, -1, -1).clone()
+    expected[..., :6] += batch['state'][:, None, :6]
+    torch.testing.assert_close(chunk, expected)
+    assert torch.equal(chunk[..., 6], centre[:, 6].expand(3, -1))    # the gripper: absolute
+
+
+def test_relative_frame_trains_on_chunk_minus_state(monkeypatch):
+    policy, low, high = relative_policy()
+    batch = fake_batch(policy.config)
+    seen = {}
+    monkeypatch.setattr(policy.action_head, 'loss', lambda target, mask, cond, weight=None:
+                        seen.setdefault('target', target).sum() * 0)
+    policy.compute_loss(batch, policy.initial_memory(3))
+    shifted = batch['actions'].clone()
+    shifted[..., :6] -= batch['state'][:, None, :6]
+    torch.testing.assert_close(seen['target'],
+                               policy.action_normalizer.normalize(shifted).clamp(-1, 1))
+
+
+def test_relative_frame_needs_the_state():
+    from remem_vla_ros.model.config import ConfigError
+    with pytest.raises(ConfigError, match="'relative' needs use_state"):
+        small_config(**{'action_frame': 'relative'})
+    with pytest.raises(ConfigError, match='action_frame must be one of'):
+        small_config(**{'use_state': True, 'action_frame': 'delta'})

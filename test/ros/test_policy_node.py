@@ -219,6 +219,7 @@ def test_a_checkpoint_for_other_joints_is_refused(launch, tmp_path):
 @pytest.mark.parametrize('param,message', [
     ("cameras.names:=['left', 'right']", 'do not match the checkpoint'),
     ('rate_hz:=30.0', "differs from the checkpoint's fps"),
+    ('execute_ticks:=500', 'is longer than the checkpoint'),
     ('checkpoint:=/nonexistent', 'not a checkpoint'),
 ])
 def test_startup_validation_exits_with_one_message(launch, checkpoint, param, message):

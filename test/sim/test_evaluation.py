@@ -94,3 +94,16 @@ def test_bad_task_options_are_refused_before_any_work(tmp_path, capsys):
     assert main(['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--mode', 'ros',
                  '--json', str(tmp_path / 'r.json')]) == 2
     assert 'fast only' in capsys.readouterr().err and not (tmp_path / 'r.json').exists()
+    assert main(['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--execute-ticks',
+                 '0', '--json', str(tmp_path / 'r.json')]) == 2
+    assert '--execute-ticks must be >= 1' in capsys.readouterr().err
+    assert not (tmp_path / 'r.json').exists()
+
+
+@pytest.mark.parametrize('task', ['spatial', 'temporal'])
+def test_the_expert_chunks_also_solve_when_each_is_followed_for_a_second(task, capsys):
+    """execute_ticks=10: the gripper comes from the followed chunk's rows, the arm follows one
+    chunk for 1 s; a demo-perfect policy still solves the task."""
+    assert main(['eval', '--policy', 'expert-chunks', '--task', task, '--episodes', '1',
+                 '--seed', '100000', '--execute-ticks', '10', '--no-progress']) == 0
+    assert json.loads(capsys.readouterr().out)['success_rate'] == 1.0

@@ -59,6 +59,31 @@ def test_the_loss_falls(dataset, tmp_path):
     assert info.fps == 10.0 and info.joint_names[0] == 'shoulder_pan_joint'
 
 
+def test_a_relative_frame_run_saves_the_per_step_chunk_range(dataset, tmp_path):
+    """action_frame=relative: the checkpoint's action stats are the range of every episode's
+    chunks minus their start state, per chunk step (computed here independently)."""
+    import numpy as np
+
+    from remem_vla_ros.data.dataset import LeRobotDataset
+    trainer = Trainer(config(dataset, tmp_path / 'run', 'model.use_state=true',
+                             'model.action_frame=relative'))
+    trainer.fit()
+    policy, _ = load_checkpoint(tmp_path / 'run')
+    data = LeRobotDataset(dataset)
+    chunks = []
+    for e in range(data.num_episodes):
+        state, action = data.read_state_action(e)
+        for t in range(len(action)):
+            rows = action[np.minimum(np.arange(t, t + 4), len(action) - 1)].astype(float)
+            rows[:, :6] -= state[t, :6]
+            chunks.append(rows)
+    np.testing.assert_allclose(policy.action_normalizer.low.numpy(), np.min(chunks, 0),
+                               atol=1e-6)
+    np.testing.assert_allclose(policy.action_normalizer.high.numpy(), np.max(chunks, 0),
+                               atol=1e-6)
+    assert np.all(np.max(chunks, 0)[0, :6] < np.max(chunks, 0)[3, :6])   # step 0 moves least
+
+
 def test_a_reset_slot_starts_from_a_fresh_memory(dataset, tmp_path):
     trainer = Trainer(config(dataset, tmp_path / 'run'))
     fresh = trainer.policy.initial_memory(1)
