@@ -154,11 +154,19 @@ def _ablation(args: argparse.Namespace) -> int:
 def _pretrain_backbone(args: argparse.Namespace) -> int:
     import json
 
+    import yaml
+
     from remem_vla_ros.model.config import ConfigError, preset
     from remem_vla_ros.training.backbone_pretraining import pretrain
     from remem_vla_ros.training.pretrain_config import PretrainConfig, PretrainError
     try:
-        policy_config = preset(args.preset)
+        overrides = {}
+        for item in args.model_option:
+            key, sep, value = item.partition('=')
+            if not sep:
+                raise ConfigError(f'--model-option {item!r} is not key=value')
+            overrides[key] = yaml.safe_load(value)
+        policy_config = preset(args.preset).replace(**overrides)
         config = PretrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
                                 frames=args.frames, seed=args.seed)
         record = pretrain(args.dataset, args.out, policy_config, config,
@@ -415,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument('--out', required=True, help='output directory (must not hold weights)')
     pre.add_argument('--preset', default='tiny', help='model preset whose backbone, cameras '
                      'and image size to use (tiny)')
+    pre.add_argument('--model-option', action='append', default=[], metavar='KEY=VALUE',
+                     help='override of that preset, repeatable, e.g. backbone.patch_size=8 '
+                     '(train with the same model.KEY=VALUE)')
     recipe = PretrainConfig()
     pre.add_argument('--steps', type=int, default=recipe.steps,
                      help=f'optimizer steps ({recipe.steps})')

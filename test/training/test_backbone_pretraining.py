@@ -95,3 +95,23 @@ def test_bad_inputs_are_clear_errors_that_write_nothing(pretrained, tmp_path, ca
     assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
                  str(tmp_path / 'c'), '--steps', '0', '--no-progress']) == 1
     assert 'steps must be >= 1' in capsys.readouterr().err
+
+
+def test_model_options_reshape_the_pretrained_backbone(tmp_path, capsys):
+    """--model-option backbone.patch_size=8: the weights are for that shape (a policy with the
+    same option loads them, the preset's patch 16 is refused); a typo is a clear error."""
+    dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5), size=32)
+    assert main(['pretrain-backbone', '--dataset', str(dataset), '--out', str(tmp_path / 'b'),
+                 '--model-option', 'backbone.patch_size=8', '--model-option',
+                 'backbone.max_instruction_bytes=32', '--steps', '2', '--batch-size', '2',
+                 '--frames', '8', '--no-progress']) == 0
+    record = json.loads((tmp_path / 'b' / 'pretrain.json').read_text())
+    assert record['backbone']['patch_size'] == 8
+    shaped = {**SHORT_TEXT, 'backbone.pretrained': str(tmp_path / 'b')}
+    ReMemVLA(preset('tiny').replace(**shaped, **{'backbone.patch_size': 8}))
+    with pytest.raises(ValueError, match='does not fit this backbone config'):
+        ReMemVLA(preset('tiny').replace(**shaped))
+    assert main(['pretrain-backbone', '--dataset', str(dataset), '--out', str(tmp_path / 'c'),
+                 '--model-option', 'backbone.patch=8', '--no-progress']) == 1
+    assert "unknown config key 'backbone.patch'" in capsys.readouterr().err
+    assert not (tmp_path / 'c').exists()
