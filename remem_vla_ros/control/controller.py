@@ -136,7 +136,7 @@ class PolicyController:
             held = self.hold(now, 'non_finite')
             held.chunk = chunk
             return held
-        if self._following(now):
+        if self._count_followed_tick():
             return self._follow(result, now)
         if self.clock is not None:
             now = self.clock()
@@ -167,8 +167,9 @@ class PolicyController:
         self.counters['executed'] += 1
         return result
 
-    def _following(self, now: float) -> bool:
-        """Is the last executed chunk still within its execute_ticks (and not braked)?"""
+    def _count_followed_tick(self) -> bool:
+        """Count this tick against the executed chunk; True while it is still followed (within
+        its execute_ticks and its length, and not braked)."""
         c = self.commanded
         if c is None or c.chunk is None or self.braking:
             return False
