@@ -59,7 +59,7 @@ class GripperCommander:
         command = self.state(value)
         if self.state.closed == before:
             return None
-        kept = list(ahead)[:self.hold_rows - 1]
+        kept = ahead[:self.hold_rows - 1]
         if before is not None and any((v < self.state.lo) if self.state.closed
                                       else (v > self.state.hi) for v in kept):
             self.state.closed = before           # the chunk reverts it: a blip, not a change

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from remem_vla_ros.data.chunks import chunk_indices
+
 QUANTILES = {'q01': 0.01, 'q10': 0.10, 'q50': 0.50, 'q90': 0.90, 'q99': 0.99}
 STAT_NAMES = ('min', 'max', 'mean', 'std', 'count', *QUANTILES)
 
@@ -41,9 +43,7 @@ def chunk_range(state: np.ndarray, action: np.ndarray, chunk_size: int,
         elementwise min and max.
     """
     state, action = np.asarray(state, np.float64), np.asarray(action, np.float64)
-    steps = np.minimum(np.arange(len(action))[:, None] + np.arange(chunk_size),
-                       len(action) - 1)                                        # (T, K)
-    chunks = action[steps]                                                     # (T, K, A)
+    chunks = action[chunk_indices(np.arange(len(action)), chunk_size, len(action))]  # (T, K, A)
     chunks[..., :relative_joints] -= state[:, None, :relative_joints]
     return {'min': chunks.min(0).tolist(), 'max': chunks.max(0).tolist()}
 

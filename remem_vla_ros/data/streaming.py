@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from remem_vla_ros.data.chunks import chunk_indices
 from remem_vla_ros.data.dataset import EpisodeData, LeRobotDataset
 from remem_vla_ros.data.image_codec import decode_bytes
 from remem_vla_ros.data.keyframes import keyframe_weights
@@ -188,8 +189,7 @@ class SlotStreamer:
         for slot in self.slots:
             images.append(slot.pending.pop(slot.frame).result())
             T = slot.data.length
-            steps = np.minimum(np.arange(slot.frame, slot.frame + K), T - 1)
-            actions.append(slot.data.action[steps])
+            actions.append(slot.data.action[chunk_indices(slot.frame, K, T)])
             masks.append(np.arange(slot.frame, slot.frame + K) < T)
             states.append(slot.data.state[slot.frame])
             pops.append(self._pop_target(slot))
