@@ -1,7 +1,7 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
 """Which rows of an episode make the action chunk at a frame: the one rule that training
-(streaming.py) and the relative-frame stats (stats.py) must share."""
+(streaming.py), the relative-frame stats (stats.py) and the keyframes (keyframes.py) share."""
 from __future__ import annotations
 
 import numpy as np

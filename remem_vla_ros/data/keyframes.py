@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from remem_vla_ros.data.chunks import chunk_indices
+
 REST_SPEED = 2e-3    # rad per frame (0.02 rad/s at 10 Hz): below it on every joint, at rest
 MIN_MOVE = 0.05      # rad: the chunk's last target is this far from the state on some joint
 
@@ -32,7 +34,7 @@ def departure_keyframes(state: np.ndarray, action: np.ndarray, chunk_size: int,
         raise ValueError(f'state has {state.shape[0]} frames, action {action.shape[0]}')
     q = state[:, :joints]
     speed = np.abs(np.diff(q, axis=0, prepend=q[:1])).max(axis=1)
-    last = np.minimum(np.arange(len(q)) + chunk_size - 1, len(q) - 1)
+    last = chunk_indices(np.arange(len(q)), chunk_size, len(q))[:, -1]    # the chunk's end
     move = np.abs(action[last, :joints] - q).max(axis=1)
     return (speed < REST_SPEED) & (move > MIN_MOVE)
 
