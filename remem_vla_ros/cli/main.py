@@ -79,6 +79,49 @@ def _task_options(args: argparse.Namespace, command: str) -> dict | None:
     return options
 
 
+def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = True):
+    """The --perturb-* flags as a Perturbation; None without them; False (reported) if they are
+    invalid or the recording cannot perturb (``can_perturb``)."""
+    from remem_vla_ros.sim.perturbation import Perturbation
+    given = {name: value for name, value in (('rate_hz', args.perturb_rate),
+                                             ('size_rad', args.perturb_size),
+                                             ('recover_s', args.perturb_recover_s))
+             if value is not None}
+    if not given:
+        return None
+    if not can_perturb:
+        print(f'remem-vla {command}: --perturb-* needs --mode fast (the expert is perturbed '
+              'on the simulated clock)', file=sys.stderr)
+        return False
+    try:
+        return Perturbation(**given)
+    except ValueError as error:
+        print(f'remem-vla {command}: {error}', file=sys.stderr)
+        return False
+
+
+def add_perturb_options(parser: argparse.ArgumentParser, where: str) -> None:
+    """--perturb-rate/-size/-recover-s (read back by _perturbation)."""
+    from remem_vla_ros.sim.perturbation import Perturbation
+    default = Perturbation()
+    group = parser.add_argument_group(
+        f'perturbed demos ({where})',
+        'Knock the expert off its path at random moments; it steers back, so the demos show '
+        'the way back from where a drifting policy ends up (DART). Giving any of these '
+        'turns perturbations on, the others keep their defaults. A perturbed episode the '
+        'expert fails is played again with other draws (up to 5 times).')
+    group.add_argument('--perturb-rate', type=float, metavar='HZ',
+                        help='perturbations per second, a Poisson process (default '
+                        f'{default.rate_hz})')
+    group.add_argument('--perturb-size', type=float, metavar='RAD',
+                        help='standard deviation of one on each of the base, shoulder and '
+                        f'elbow joints (default {default.size_rad} rad, about 1.5 cm at the tip; '
+                        'at most 0.1)')
+    group.add_argument('--perturb-recover-s', type=float, metavar='S',
+                        help='time constant of the return to the path (default '
+                        f'{default.recover_s} s)')
+
+
 def _gen_demos(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -86,10 +129,13 @@ def _gen_demos(args: argparse.Namespace) -> int:
     options = _task_options(args, 'gen-demos')
     if options is None:
         return 2
+    perturbation = _perturbation(args, 'gen-demos', can_perturb=args.mode == 'fast')
+    if perturbation is False:
+        return 2
     if args.mode == 'fast':
         from remem_vla_ros.sim.fast_demos import record_demos
         results = record_demos(args.task, args.episodes, Path(args.out), args.seed, options,
-                               progress=not args.no_progress)
+                               progress=not args.no_progress, perturbation=perturbation)
     else:
         from remem_vla_ros.ros.demo_recorder import generate
         results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
@@ -139,10 +185,18 @@ def _ablation(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from remem_vla_ros.experiments.ablation import run
+    perturbation = _perturbation(args, 'ablation')
+    if perturbation is False:
+        return 2
+    if args.execute_ticks is not None and args.execute_ticks < 1:
+        print(f'remem-vla ablation: --execute-ticks must be >= 1, got {args.execute_ticks}',
+              file=sys.stderr)
+        return 2
     try:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,
                       args.eval_episodes, args.ros_episodes, args.train_option,
-                      progress=not args.no_progress, backbone_steps=args.backbone_steps)
+                      progress=not args.no_progress, backbone_steps=args.backbone_steps,
+                      execute_ticks=args.execute_ticks, perturbation=perturbation)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -340,6 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help='ros: through the real nodes in real time (default); fast: the '
                        'same core classes on a simulated clock')
     add_task_options(demos)
+    add_perturb_options(demos, '--mode fast')
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')
     demos.set_defaults(func=_gen_demos)
 
@@ -407,6 +462,10 @@ def build_parser() -> argparse.ArgumentParser:
                                'seeded random init)')
     ablation.add_argument('--train-option', action='append', default=[], metavar='KEY=VALUE',
                           help='extra training override for every variant, repeatable')
+    ablation.add_argument('--execute-ticks', type=int, metavar='N',
+                          help='follow each executed chunk N policy ticks in every evaluation '
+                               '(policy_node\'s execute_ticks; default: its default, 1)')
+    add_perturb_options(ablation, 'the demos')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
 

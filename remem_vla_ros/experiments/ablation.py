@@ -19,6 +19,7 @@ resumes where it stopped.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
 import shutil
@@ -51,7 +52,8 @@ def _done(path: Path, info: dict[str, Any]) -> None:
     (path / 'done.json').write_text(json.dumps(info, indent=2) + '\n')
 
 
-def record(out: Path, tasks: list[str], demos: int, progress: bool) -> None:
+def record(out: Path, tasks: list[str], demos: int, progress: bool,
+           perturbation=None) -> None:
     from remem_vla_ros.sim.fast_demos import record_demos
     for task in tasks:
         path = out / 'bags' / task
@@ -60,11 +62,14 @@ def record(out: Path, tasks: list[str], demos: int, progress: bool) -> None:
         if path.exists():                    # an interrupted recording: start it over
             shutil.rmtree(path)
         start = time.monotonic()
-        results = record_demos(task, demos, path, seed=0, progress=progress)
+        results = record_demos(task, demos, path, seed=0, progress=progress,
+                               perturbation=perturbation)
         failed = [r for r in results if not r['success']]
         if failed:
             raise RuntimeError(f'the {task} expert failed {len(failed)} demos: {failed[:3]}')
-        _done(path, {'demos': demos, 'seconds': round(time.monotonic() - start, 1)})
+        _done(path, {'demos': demos, 'seconds': round(time.monotonic() - start, 1),
+                     'perturbation': None if perturbation is None
+                     else dataclasses.asdict(perturbation)})
 
 
 def convert(out: Path, tasks: list[str], progress: bool) -> Path:
@@ -111,7 +116,7 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
 
 
 def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode: str,
-             progress: bool) -> dict[str, Any]:
+             progress: bool, execute_ticks: int | None = None) -> dict[str, Any]:
     path = out / 'eval' / mode / variant / f'{task}.json'
     if path.is_file():
         return json.loads(path.read_text())
@@ -121,7 +126,8 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
     else:
         from remem_vla_ros.sim.evaluation import evaluate as run_eval
     result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, checkpoint=str(run),
-                      progress=progress)
+                      progress=progress, execute_ticks=execute_ticks)
+    result['execute_ticks'] = execute_ticks
     result['seconds'] = round(time.monotonic() - start, 1)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=2) + '\n')
@@ -183,14 +189,21 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> N
 
 def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
-        progress: bool = True, backbone_steps: int = 3000) -> dict[str, Any]:
+        progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
+        perturbation=None) -> dict[str, Any]:
+    """The whole experiment into ``out`` (see the module doc).
+
+    :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
+        default, replan every tick).
+    :param perturbation: record perturbed demos (sim/perturbation.py), or None for plain ones.
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:
         raise ValueError(f'unknown variant(s) {unknown}; known: {list(VARIANTS)}')
     started = time.monotonic()
-    record(out, tasks, demos, progress)
+    record(out, tasks, demos, progress, perturbation)
     dataset = convert(out, tasks, progress)
     backbone = pretrain_backbone(out, dataset, backbone_steps, progress)
     if backbone is not None:
@@ -204,13 +217,16 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
             'long_horizon' in tasks else tasks
         results['fast'][variant] = {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast',
-                                                progress) for t in variant_tasks}
+                                                progress, execute_ticks)
+                                    for t in variant_tasks}
     if ros_episodes and variants:
         run_dir = out / 'runs' / variants[0]
         results['ros'][variants[0]] = {t: evaluate(out, run_dir, variants[0], t, ros_episodes,
-                                                   'ros', progress) for t in tasks}
+                                                   'ros', progress, execute_ticks)
+                                       for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
-               'backbone_steps': backbone_steps,
+               'backbone_steps': backbone_steps, 'execute_ticks': execute_ticks,
+               'perturbation': None if perturbation is None else dataclasses.asdict(perturbation),
                'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),

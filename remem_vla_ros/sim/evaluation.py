@@ -27,6 +27,7 @@ import numpy as np
 from remem_vla_ros.bag.profile import GripperSource
 from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
+from remem_vla_ros.sim.perturbation import Perturbations
 from remem_vla_ros.sim.scene import Scene
 from remem_vla_ros.sim.tasks import Expert, expert_command, make_episode
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
@@ -68,15 +69,21 @@ class _ExpertPolicy:
     """The expert's (or the memoryless oracle's) plan of the scene's episode."""
 
     def __init__(self, scene: Scene, kinematics: UR5Kinematics, memoryless: bool,
-                 options: dict[str, Any] | None) -> None:
+                 options: dict[str, Any] | None,
+                 perturbations: Perturbations | None = None) -> None:
         plan = make_episode(scene.episode.task, scene.episode.seed, memoryless,
                             **(options or {}))
         self.expert = Expert(plan, kinematics, POLICY_HZ)
         self.closed = False
         self.duration = self.expert.duration + TAIL_S
+        self.perturbations = perturbations
 
     def act(self, t: float, arm: MockArm) -> None:
-        command, want = expert_command(self.expert, t, hz=POLICY_HZ)
+        offset = None
+        if self.perturbations is not None:
+            self.perturbations.tick(t, 1.0 / POLICY_HZ)
+            offset = self.perturbations.offset
+        command, want = expert_command(self.expert, t, hz=POLICY_HZ, offset=offset)
         arm.set_trajectory(command, t)
         if want != self.closed:
             arm.command_gripper([1.0 if want else 0.0])
@@ -157,7 +164,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 max_duration_s: float | None = None,
                 observer: Callable[[float, Any, Scene], None] | None = None,
                 on_tick: Callable[..., None] | None = None,
-                execute_ticks: int | None = None) -> Outcome:
+                execute_ticks: int | None = None,
+                perturbations: Perturbations | None = None) -> Outcome:
     """One closed-loop episode in fast mode.
 
     :param observer: called after every control step with (time, the arm's state, the scene),
@@ -166,13 +174,19 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         TickResult with the POP image, PolicyRunner), e.g. to inspect memory.
     :param execute_ticks: checkpoint policies: ControllerConfig.execute_ticks (None: its
         default).
+    :param perturbations: the expert policies: knock the arm off its path at random
+        (perturbed demos, sim/perturbation.py).
     """
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
     arm = MockArm(MockArmConfig())
     if policy in ('expert', 'memoryless-oracle'):
-        actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options)
+        actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options,
+                              perturbations)
     else:
+        if perturbations is not None:
+            raise ValueError('perturbations are for the expert policies (perturbed demos), not '
+                             f'{policy!r}')
         if policy == 'expert-chunks':
             runner = _ExpertChunks(scene, kinematics, options)
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(

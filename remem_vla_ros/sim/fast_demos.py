@@ -20,8 +20,10 @@ from typing import Any
 import cv2
 import numpy as np
 
-from remem_vla_ros.sim.evaluation import run_episode
+from remem_vla_ros.sim.evaluation import Outcome, run_episode
+from remem_vla_ros.sim.perturbation import Perturbation, Perturbations
 from remem_vla_ros.sim.tasks import make_episode
+from remem_vla_ros.sim.trajectory_controller import TrajectoryRejected
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
 
 CAMERA_HZ = 30.0
@@ -31,6 +33,7 @@ CAMERA_TOPICS = {'wrist': '/wrist_camera/color/image_raw',
                  'third_person': '/third_person_camera/color/image_raw'}
 GRIPPER_JOINT = 'robotiq_85_left_knuckle_joint'
 START_NS = 1_700_000_000_000_000_000
+PERTURBED_ATTEMPTS = 5   # perturbed demos: tries per episode before its failure is reported
 
 
 class _BagEvents:
@@ -40,12 +43,14 @@ class _BagEvents:
         self.types = typestore.types
         self.events: list[tuple[int, str, str, Any]] = []
         self.next_frame = 0
+        self.last_t = 0.0              # simulated seconds recorded so far
 
     def _header(self, ns: int):
         return self.types['std_msgs/msg/Header'](stamp=self.types['builtin_interfaces/msg/Time'](
             sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id='')
 
     def __call__(self, t: float, state, scene) -> None:
+        self.last_t = t
         ns = START_NS + int(round(t * 1e9))
         self.events.append((ns + 1_000_000, '/joint_states', 'sensor_msgs/msg/JointState',
                             self.types['sensor_msgs/msg/JointState'](
@@ -66,17 +71,36 @@ class _BagEvents:
 
 
 def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None = None,
-                kinematics: UR5Kinematics | None = None) -> dict[str, Any]:
-    """One expert episode as an MCAP bag at ``path``. :return: its summary (success, cause)."""
+                kinematics: UR5Kinematics | None = None,
+                perturbation: Perturbation | None = None) -> dict[str, Any]:
+    """One expert episode as an MCAP bag at ``path``. :return: its summary (success, cause).
+
+    :param perturbation: knock the expert off its path (sim/perturbation.py). That can make
+        it miss a grasp, so a failed perturbed episode is played again with other draws
+        (the same task instance), up to PERTURBED_ATTEMPTS times; the bag holds the last attempt.
+    """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    events = _BagEvents(typestore)
     instruction = make_episode(task, seed, **(options or {})).instruction
-    events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
-                          typestore.types['std_msgs/msg/String'](data=instruction)))
-    outcome = run_episode(task, seed, 'expert', options, kinematics=kinematics, observer=events)
+    for attempt in range(PERTURBED_ATTEMPTS if perturbation is not None else 1):
+        events = _BagEvents(typestore)
+        events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
+                              typestore.types['std_msgs/msg/String'](data=instruction)))
+        perturbations = (None if perturbation is None
+                  else Perturbations(perturbation, np.random.default_rng([seed, attempt, 2])))
+        try:
+            outcome = run_episode(task, seed, 'expert', options, kinematics=kinematics,
+                                  observer=events, perturbations=perturbations)
+        except TrajectoryRejected as error:
+            if perturbations is None:
+                raise
+            # Perturbations too fast for the arm: a real UR would protective-stop. Redraw.
+            outcome = Outcome(seed, False, f'a perturbed command was rejected: {error}',
+                              events.last_t, {})
+        if outcome.success:
+            break
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connections = {}
         for receive, topic, msgtype, msg in sorted(events.events, key=lambda e: e[0]):
@@ -84,22 +108,26 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
                 connections[topic] = writer.add_connection(topic, msgtype, typestore=typestore)
             writer.write(connections[topic], receive, typestore.serialize_cdr(msg, msgtype))
     (path / 'instruction.txt').write_text(instruction + '\n')
-    return {'bag': str(path), 'task': task, 'seed': seed, 'success': outcome.success,
-            'cause': outcome.cause, 'camera_frames': events.next_frame,
-            'duration_s': round(outcome.duration_s, 2)}
+    summary = {'bag': str(path), 'task': task, 'seed': seed, 'success': outcome.success,
+               'cause': outcome.cause, 'camera_frames': events.next_frame,
+               'duration_s': round(outcome.duration_s, 2)}
+    if perturbations is not None:
+        summary.update(attempts=attempt + 1, perturbations=len(perturbations.times))
+    return summary
 
 
 def record_demos(task: str, episodes: int, out: Path, seed: int = 0,
-                 options: dict[str, Any] | None = None, progress: bool = True
-                 ) -> list[dict[str, Any]]:
+                 options: dict[str, Any] | None = None, progress: bool = True,
+                 perturbation: Perturbation | None = None) -> list[dict[str, Any]]:
     """``episodes`` demos with consecutive seeds into ``out``/episode_NNNN; a summary in
-    ``out``/gen_demos.json (the same shape as gen-demos')."""
+    ``out``/gen_demos.json (the same shape as gen-demos'). ``perturbation``: perturbed demos."""
     from tqdm import tqdm
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     kinematics = UR5Kinematics()
-    results = [record_demo(task, seed + e, out / f'episode_{e:04d}', options, kinematics)
+    results = [record_demo(task, seed + e, out / f'episode_{e:04d}', options, kinematics,
+                           perturbation)
                for e in tqdm(range(episodes), desc=f'gen-demos {task} (fast)',
                              disable=not progress)]
     (out / 'gen_demos.json').write_text(json.dumps(results, indent=2))

@@ -5,6 +5,8 @@ a training run per variant, closed-loop evaluation, the table; and a rerun resum
 redoing."""
 import json
 
+import pytest
+
 from remem_vla_ros.cli.main import main
 
 
@@ -13,12 +15,16 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
             '--variants', 'dual', 'none', '--demos', '2', '--steps', '4', '--eval-episodes',
             '1', '--ros-episodes', '0', '--train-option', 'batch_size=2',
             '--train-option', 'model.action_head.sample_steps=2', '--backbone-steps', '3',
-            '--no-progress']
+            '--execute-ticks', '2', '--perturb-rate', '0.5', '--no-progress']
     assert main(args) == 0
     summary = json.loads((tmp_path / 'x/results.json').read_text())
     fast = summary['results']['fast']
     assert set(fast) == {'dual', 'none'} and set(fast['dual']) == {'visual', 'temporal'}
     assert fast['none']['visual']['episodes'] == 1
+    # Every evaluation follows chunks as asked; the demos were perturbed as asked.
+    assert summary['execute_ticks'] == 2 and fast['dual']['temporal']['execute_ticks'] == 2
+    demos = json.loads((tmp_path / 'x/bags/visual/gen_demos.json').read_text())
+    assert summary['perturbation']['rate_hz'] == 0.5 and 'perturbations' in demos[0]
     # Evaluation seeds are not the demos' seeds.
     assert fast['dual']['visual']['outcomes'][0]['seed'] >= 100_000
     # The two variants differ in the model they trained.
@@ -36,6 +42,16 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     before = (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns
     assert main(args) == 0
     assert (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns == before
+
+
+@pytest.mark.parametrize('flags, message', [
+    (['--execute-ticks', '0'], '--execute-ticks must be >= 1'),
+    (['--perturb-size', '1'], 'perturbation size must be in [0, 0.1]')])
+def test_bad_ablation_flags_are_refused_before_anything_is_recorded(tmp_path, capsys, flags,
+                                                                    message):
+    assert main(['ablation', '--out', str(tmp_path / 'y'), *flags, '--no-progress']) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / 'y').exists()
 
 
 def test_an_unknown_variant_is_a_clear_error(tmp_path, capsys):

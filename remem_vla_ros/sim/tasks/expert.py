@@ -44,14 +44,19 @@ class Expert:
         return self.keyframes[-1][1], self.keyframes[-1][2]
 
 
-def expert_command(expert: Expert, t: float, horizon_s: float = 1.0, hz: float = 10.0):
+def expert_command(expert: Expert, t: float, horizon_s: float = 1.0, hz: float = 10.0,
+                   offset=None):
     """What a teleoperation client streams at ``t``: the next ``horizon_s`` of the expert's
     joint path as a trajectory (positions only; the controller bridges from its own command),
-    and the gripper state now."""
+    and the gripper state now.
+
+    :param offset: t -> (6,) rad added to the path (sim/perturbation.py), or None.
+    """
     from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
     from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
     steps = np.arange(1, int(round(horizon_s * hz)) + 1) / hz
-    points = [TrajectoryPoint(float(dt), list(expert.at(t + dt)[0])) for dt in steps]
+    points = [TrajectoryPoint(float(dt), list(expert.at(t + dt)[0] + (
+        0.0 if offset is None else offset(t + dt)))) for dt in steps]
     return TrajectoryCommand(list(UR_JOINT_NAMES), points), expert.at(t)[1]
 
 
