@@ -246,6 +246,34 @@ def _probe(args: argparse.Namespace) -> int:
     return 0
 
 
+def _open_loop(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from remem_vla_ros.data.dataset import LeRobotDataset
+    from remem_vla_ros.data.lerobot import DatasetError
+    from remem_vla_ros.experiments.open_loop import open_loop, plot_open_loop
+    from remem_vla_ros.inference.runner import PolicyRunner
+    from remem_vla_ros.model.checkpoint import CheckpointError
+    try:
+        dataset = LeRobotDataset(args.dataset)
+        runner = PolicyRunner(args.checkpoint)
+        report = open_loop(runner, dataset, args.episodes, args.rows,
+                           progress=not args.no_progress)
+    except (CheckpointError, DatasetError, ValueError) as error:
+        print(f'remem-vla open-loop: {error}', file=sys.stderr)
+        return 1
+    ticks = report.pop('_ticks')
+    print(json.dumps(report['rows'], indent=2))
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({'checkpoint': args.checkpoint, 'dataset': args.dataset,
+                                    **report}, indent=2) + '\n')
+        plot_open_loop({**report, '_ticks': ticks}, dataset.fps, path.with_suffix('.png'))
+    return 0
+
+
 def _inspect(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -511,6 +539,28 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
     probe.set_defaults(func=_probe)
+
+    from remem_vla_ros.experiments.open_loop import ROWS
+    loop = sub.add_parser(
+        'open-loop', help='how far the chunks are from recorded demos, the demo driving',
+        description='Feed recorded episodes to the policy frame by frame (images and state; '
+                    'memory follows the demo as in training) and compare each tick\'s chunk '
+                    'with what the demo did next: per chunk row k (k + 1 frames ahead), the '
+                    'fingertip distance (forward kinematics) to the demo\'s action at that '
+                    'frame, mean / p90 / max in cm, and the gripper rows\' agreement. Prints '
+                    'the rows as JSON. Closed loop adds recovery from the policy\'s own errors; '
+                    'this measures prediction alone (a grasp needs the tip within 3 cm).')
+    loop.add_argument('--checkpoint', required=True, help='checkpoint directory')
+    loop.add_argument('--dataset', required=True, help='LeRobot v3.0 dataset (e.g. the '
+                      'training set)')
+    loop.add_argument('--episodes', type=int, nargs='+', default=[0, 1], metavar='E',
+                      help='episode indices (0 1)')
+    loop.add_argument('--rows', type=int, nargs='+', default=list(ROWS), metavar='K',
+                      help='chunk rows to report (' + ' '.join(map(str, ROWS)) + ')')
+    loop.add_argument('--json', metavar='FILE', help='write the full report (per episode) '
+                      'here and a plot of the error per tick beside it (.png)')
+    loop.add_argument('--no-progress', action='store_true', help='no progress bar')
+    loop.set_defaults(func=_open_loop)
 
     inspect = sub.add_parser(
         'inspect', help='plots of what memory does in one closed-loop episode',

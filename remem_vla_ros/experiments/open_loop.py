@@ -1,0 +1,117 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""``remem-vla open-loop``: how far a policy's chunks are from the demos, with the demo driving.
+
+Closed loop mixes two questions: does the policy predict its demos, and does it recover from
+where its own errors take it. This answers the first alone. The policy is fed a recorded
+episode frame by frame (images and state, its memory following the demo as in training), and
+each tick's chunk is compared with what the demo did next: for each chunk row k (k + 1 frames
+ahead), the distance between the fingertip positions (forward kinematics of the 6 joints) of
+the chunk and of the demo's action at that frame, and whether the gripper rows agree.
+
+A grasp in the simulated tasks needs the tip within 3 cm of the block: rows that miss by more
+on their own training demos cannot succeed in closed loop either.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+ROWS = (0, 4, 9, 14, 29)        # chunk rows reported: 0.1, 0.5, 1, 1.5 and 3 s ahead
+
+
+def fingertips(kinematics, joints: np.ndarray) -> np.ndarray:
+    """(N, 6) joint positions -> (N, 3) fingertip positions in the base frame, m."""
+    from remem_vla_ros.sim.world import TIP_OFFSET
+    tips = []
+    for q in np.asarray(joints, dtype=float):
+        rotation, position = kinematics.tool0_transform(q)
+        tips.append(position + rotation[:, 2] * TIP_OFFSET)
+    return np.array(tips)
+
+
+def episode_errors(runner, frames: list, rows: Iterable[int], kinematics
+                   ) -> dict[int, dict[str, np.ndarray]]:
+    """Teacher-forced ticks over one episode's frames -> per row: tip error (m) per tick and
+    gripper agreement per tick (ticks whose row lies past the episode's end are left out)."""
+    actions = np.stack([f.action for f in frames])
+    truth_tips = fingertips(kinematics, actions[:, :6])
+    rows = list(rows)
+    chunks = []
+    runner.reset(frames[0].task)
+    for frame in frames:
+        chunks.append(runner.infer(frame.images, frame.state).chunk)
+        if len(chunks) == 1 and max(rows) >= len(chunks[0]):   # say so before the long part
+            raise ValueError(f'row {max(rows)} is past the checkpoint\'s chunk of '
+                             f'{len(chunks[0])}')
+    chunks = np.stack(chunks)                                  # (T, K, A)
+    out = {}
+    for k in rows:
+        ticks = np.arange(len(frames) - k)
+        if len(ticks) == 0:
+            continue
+        tips = fingertips(kinematics, chunks[ticks, k, :6])
+        out[k] = {'tip_error_m': np.linalg.norm(tips - truth_tips[ticks + k], axis=1),
+                  'gripper_agrees': (chunks[ticks, k, 6] >= 0.5) == (actions[ticks + k, 6] >= 0.5)}
+    return out
+
+
+def open_loop(runner, dataset, episodes: list[int], rows: Iterable[int] = ROWS,
+              progress: bool = True) -> dict[str, Any]:
+    """The report: per row, the tip error's mean / p90 / max in cm and the gripper agreement,
+    over all ticks of ``episodes`` and per episode; plus the per-tick errors for plotting."""
+    from tqdm import tqdm
+
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+    kinematics = UR5Kinematics()
+    for e in episodes:
+        if not 0 <= e < dataset.num_episodes:
+            raise ValueError(f'episode {e} is not in the dataset (it has '
+                             f'{dataset.num_episodes})')
+    per_episode = {}
+    for e in tqdm(episodes, desc='open loop', disable=not progress):
+        per_episode[e] = episode_errors(runner, list(dataset.frames(e)), rows, kinematics)
+
+    def summary(errors: np.ndarray, agrees: np.ndarray) -> dict[str, float]:
+        cm = 100 * errors
+        return {'tip_error_cm_mean': round(float(cm.mean()), 2),
+                'tip_error_cm_p90': round(float(np.percentile(cm, 90)), 2),
+                'tip_error_cm_max': round(float(cm.max()), 2),
+                'gripper_agreement': round(float(agrees.mean()), 3), 'ticks': int(len(cm))}
+
+    report: dict[str, Any] = {'episodes': list(episodes), 'rows': {}, 'per_episode': {}}
+    for k in rows:
+        parts = [per_episode[e][k] for e in episodes if k in per_episode[e]]
+        if parts:
+            report['rows'][str(k)] = summary(np.concatenate([p['tip_error_m'] for p in parts]),
+                                             np.concatenate([p['gripper_agrees']
+                                                             for p in parts]))
+    for e in episodes:
+        report['per_episode'][str(e)] = {str(k): summary(v['tip_error_m'], v['gripper_agrees'])
+                                         for k, v in per_episode[e].items()}
+    report['_ticks'] = {str(e): {str(k): v['tip_error_m'].tolist()
+                                 for k, v in per_episode[e].items()} for e in episodes}
+    return report
+
+
+def plot_open_loop(report: dict[str, Any], fps: float, path: Path) -> None:
+    """Tip error per tick over each episode, one line per row; the 3 cm grasp tolerance."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    episodes = list(report['_ticks'])
+    fig, axes = plt.subplots(len(episodes), 1, figsize=(8, 2.2 * len(episodes)), squeeze=False)
+    for ax, e in zip(axes[:, 0], episodes):
+        for k, errors in report['_ticks'][e].items():
+            ax.plot(np.arange(len(errors)) / fps, 100 * np.array(errors),
+                    label=f'row {k} ({(int(k) + 1) / fps:g} s ahead)', lw=1)
+        ax.axhline(3.0, color='k', ls=':', lw=1)
+        ax.set_ylabel(f'episode {e}\ntip error, cm')
+    axes[0, 0].legend(fontsize=7, ncol=len(report['rows']))
+    axes[-1, 0].set_xlabel('episode time, s (dotted: the 3 cm grasp tolerance)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
