@@ -2,8 +2,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """Min-max normalisation of actions and states to [-1, 1], with stats saved in the checkpoint.
 
-Stats come from the dataset (data/ computes them); a dimension that never moves (max == min, e.g.
-a gripper never closed in the demos) maps to 0 and back to its constant, never a division by 0.
+Stats come from the dataset (data/ computes them); a dimension that does not move (a gripper
+never closed in the demos, a joint the demos hold still) maps to 0 and back to its constant,
+never a division by 0.
+
+"Does not move" is a half-range up to STILL_HALF_RANGE, not max == min. Why: a joint the
+scripted expert never turns still spans a few microradians of IK round-off (wrist_2 in the
+simulated demos: 3.3e-6 rad), and stretching that to [-1, 1] handed the model a channel that
+carries no motion but does follow the demo's path: policies used it, and in closed loop, where
+the arm's own wrist_2 reads differently, their first chunks fell apart (BENCHMARKS.md, fifth
+attempt). Below a milliradian a joint has nothing to tell the policy.
 """
 from __future__ import annotations
 
@@ -12,7 +20,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-EPS = 1e-6
+STILL_HALF_RANGE = 1e-3    # rad for joints (0.06 deg), mm-scale for metres: "does not move"
 
 
 class RangeNormalizer(nn.Module):
@@ -38,7 +46,7 @@ class RangeNormalizer(nn.Module):
 
     def _center_half(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         half = (self.high - self.low) / 2
-        moves = half > EPS
+        moves = half > STILL_HALF_RANGE
         return (self.high + self.low) / 2, torch.where(moves, half, torch.ones_like(half)), moves
 
     def normalize(self, x: torch.Tensor) -> torch.Tensor:
