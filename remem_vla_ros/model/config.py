@@ -232,6 +232,11 @@ class PolicyConfig:
     action_dim: int = 7             # 6 absolute joint positions + binary gripper
     use_state: bool = False         # proprioception (observation.state) as an extra input
     state_dim: int = 7
+    # With use_state, whether the state also conditions the action head (True), or only
+    # shifts the relative frame (False): the head then sees images, instruction and memory
+    # alone, and cannot copy where the arm is heading from the joints (the copycat shortcut
+    # of behaviour cloning with proprioception).
+    state_input: bool = True
     # What the diffusion head models for the joints: 'absolute' positions, or 'relative' to
     # the current joint state (chunk minus state, normalised per chunk step). The chunk it
     # outputs is absolute joint positions either way; the gripper stays absolute.
@@ -260,6 +265,11 @@ class PolicyConfig:
             self.use_state and self.state_dim >= self.relative_joints >= 1),
             f"action_frame 'relative' needs use_state and state_dim >= {self.relative_joints} "
             '(the joints come first in both state and action)')
+
+    @property
+    def state_conditions(self) -> bool:
+        """The state is an input of the action head (not only the relative frame's shift)."""
+        return self.use_state and self.state_input
 
     @property
     def relative_joints(self) -> int:

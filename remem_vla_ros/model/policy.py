@@ -61,7 +61,7 @@ class ReMemVLA(nn.Module):
         self.connector = Connector(config.connector, D, self.group_sizes)
         self.action_head = ActionHead(config.action_head, config.action_dim,
                                       config.connector.width,
-                                      config.state_dim if config.use_state else None)
+                                      config.state_dim if config.state_conditions else None)
         self.image_head = (PastImageHead(config.image_head, config.connector.width)
                            if config.image_head.enabled else None)
         self.action_normalizer = RangeNormalizer(self._action_stats_shape)
@@ -133,12 +133,16 @@ class ReMemVLA(nn.Module):
         return self.connector(hidden), new_memory
 
     def _state(self, data: dict[str, Any], B: int) -> torch.Tensor | None:
+        """The normalised state for the action head's condition (None if it takes none);
+        checks that a config using the state got one."""
         if not self.config.use_state:
             return None
         state = data.get('state')
         if state is None or tuple(state.shape) != (B, self.config.state_dim):
             raise ValueError(f'use_state needs state (B={B}, {self.config.state_dim}), got '
                              f'{None if state is None else tuple(state.shape)}')
+        if not self.config.state_input:
+            return None
         return self.state_normalizer.normalize(state.float())
 
     def compute_loss(self, batch: dict[str, Any], memory: MemoryState

@@ -252,6 +252,28 @@ def test_relative_frame_trains_on_chunk_minus_state(monkeypatch):
                                policy.action_normalizer.normalize(shifted).clamp(-1, 1))
 
 
+def test_without_state_input_the_state_only_shifts_the_relative_chunk():
+    """state_input false: the head never sees the joints (no copycat shortcut), so moving the
+    state by d moves the whole chunk's joints by d and nothing else; the gripper stays."""
+    policy = build(**{'use_state': True, 'action_frame': 'relative', 'state_input': False})
+    assert policy.action_head.state_in is None
+    K = policy.config.action_head.chunk_size
+    policy.set_normalization({'min': [[-0.01 * (k + 1)] * 6 + [0.0] for k in range(K)],
+                              'max': [[0.02 * (k + 1)] * 6 + [1.0] for k in range(K)]},
+                             {'min': [-3.0] * 6 + [0.0], 'max': [3.0] * 6 + [1.0]})
+    batch = fake_batch(policy.config)
+    moved = dict(batch, state=batch['state'] + torch.tensor([0.3] * 6 + [1.0]))
+
+    def sample(b):
+        return policy.sample_actions(b, policy.initial_memory(3),
+                                     torch.Generator().manual_seed(0))[0]
+    shift = sample(moved) - sample(batch)
+    torch.testing.assert_close(shift[..., :6], torch.full_like(shift[..., :6], 0.3))
+    torch.testing.assert_close(shift[..., 6], torch.zeros_like(shift[..., 6]))
+    with pytest.raises(ValueError, match='use_state needs state'):
+        policy.sample_actions(dict(batch, state=None), policy.initial_memory(3))
+
+
 def test_relative_frame_needs_the_state():
     from remem_vla_ros.model.config import ConfigError
     with pytest.raises(ConfigError, match="'relative' needs use_state"):
