@@ -28,6 +28,7 @@ policy_node:
       command_hysteresis: 0.2
       command_min_hold_s: 0.5
     execute_ticks: 1
+    rebase_relative_chunks: true
     rate_hz: 0.0
     allow_rate_mismatch: false
     device: cpu

@@ -41,10 +41,22 @@ class ControllerConfig:
     # Policy's action horizon). 1 = replan every tick. The model still runs every tick, so
     # memory sees every frame; only the command waits.
     execute_ticks: int = 1
+    # A relative-frame checkpoint's chunk is its joints' motion added to the measured joints
+    # (set from the checkpoint: PolicyConfig.relative_joints, 0 for absolute chunks). The
+    # arm's controller runs behind its command by about velocity x its lag, so a chunk
+    # anchored at the measured joints every tick asks for less than the demo's motion: with
+    # one-tick replanning the fingertip covered 76-78 % of the expert's path in the first 2 s
+    # (BENCHMARKS.md, fifth attempt). rebase_relative moves those joints' anchor to the
+    # commanded position; in steady tracking the command leads the measured joints by the
+    # same lag in the demos.
+    relative_joints: int = 0
+    rebase_relative: bool = True
 
     def __post_init__(self) -> None:
         if self.execute_ticks < 1:
             raise ValueError(f'execute_ticks must be >= 1, got {self.execute_ticks}')
+        if not 0 <= self.relative_joints <= 6:
+            raise ValueError(f'relative_joints must be in [0, 6], got {self.relative_joints}')
 
 
 @dataclass
@@ -141,7 +153,9 @@ class PolicyController:
         if self.clock is not None:
             now = self.clock()
         start = self.commanded_motion(now, inputs.joint_positions)
-        targets, outside = clamp_to_limits(chunk[:, :6], self.config.safety)
+        targets, outside = clamp_to_limits(self._anchored(chunk[:, :6], start.q,
+                                                          inputs.joint_positions),
+                                           self.config.safety)
         self.counters['clamped'] += outside
         deviation = start_deviation(targets[0], start.q)
         if deviation > self.config.safety.max_start_deviation_rad:
@@ -166,6 +180,17 @@ class PolicyController:
         result.gripper = self._command_gripper(chunk, 0, now)
         self.counters['executed'] += 1
         return result
+
+    def _anchored(self, joints: np.ndarray, commanded: np.ndarray, measured: np.ndarray
+                  ) -> np.ndarray:
+        """The chunk's joint targets, a relative chunk re-based from the measured joints to
+        the commanded position (see ControllerConfig.rebase_relative)."""
+        n = self.config.relative_joints
+        if not (n and self.config.rebase_relative):
+            return joints
+        rebased = joints.copy()
+        rebased[:, :n] += (np.asarray(commanded) - np.asarray(measured))[:n]
+        return rebased
 
     def _count_followed_tick(self) -> bool:
         """Count this tick against the executed chunk; True while it is still followed (within

@@ -62,6 +62,13 @@ class PolicyRunner:
         self.policy.action_head.sample = timed_sample
 
     @property
+    def relative_joints(self) -> int:
+        """Joints whose chunk is relative to the measured state (ControllerConfig's), 0 for an
+        absolute-frame checkpoint."""
+        c = self.policy.config
+        return c.relative_joints if c.action_frame == 'relative' else 0
+
+    @property
     def step(self) -> int:
         """The episode step of the next tick (frames seen so far)."""
         return int(self.memory.step[0])

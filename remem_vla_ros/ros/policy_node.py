@@ -87,6 +87,10 @@ PARAMETERS = (
     ParameterSpec('execute_ticks', 1, 'ticks each executed chunk is followed before the next '
                   'one replaces it (the model still runs every tick, so memory sees every '
                   'frame); 1 = replan every tick', min_value=1, max_value=1000),
+    ParameterSpec('rebase_relative_chunks', True, 'relative-frame checkpoints: add the chunk\'s '
+                  'joint motion to the commanded position instead of the measured joints (the '
+                  'arm runs behind its command; from the measured joints each replanned chunk '
+                  'asks for less motion than the demo made)'),
     ParameterSpec('rate_hz', 0.0, 'tick rate, Hz; 0 = the checkpoint\'s fps (its memory clock)',
                   min_value=0.0, max_value=100.0),
     ParameterSpec('allow_rate_mismatch', False, 'run at a rate_hz other than the checkpoint\'s '
@@ -248,7 +252,9 @@ class PolicyNode(Node):
             gripper_threshold=values['gripper.command_threshold'],
             gripper_hysteresis=values['gripper.command_hysteresis'],
             gripper_min_hold_s=values['gripper.command_min_hold_s'],
-            execute_ticks=values['execute_ticks']),
+            execute_ticks=values['execute_ticks'],
+            relative_joints=self.runner.relative_joints,
+            rebase_relative=values['rebase_relative_chunks']),
             self.runner.infer, self.runner.rollback, clock=time.monotonic)
         self.controller.enabled = values['auto_start']
         self.first_point_s = values['smoothing.first_point_s']

@@ -130,7 +130,8 @@ class _CheckpointPolicy:
         self.runner = runner
         self.scene = scene
         runner.reset(scene.episode.instruction)
-        config = ControllerConfig(fps=runner.info.fps)
+        config = ControllerConfig(fps=runner.info.fps,
+                                  relative_joints=getattr(runner, 'relative_joints', 0))
         if execute_ticks is not None:
             config = dataclasses.replace(config, execute_ticks=execute_ticks)
         self.controller = PolicyController(config, runner.infer, runner.rollback)

@@ -64,11 +64,13 @@ class FakeModel:
         self.rollbacks += 1
 
 
-def make(execute_ticks=1, **safety):
+def make(execute_ticks=1, relative_joints=0, rebase_relative=True, **safety):
     from remem_vla_ros.control.safety import SafetyConfig
     model = FakeModel()
     controller = PolicyController(ControllerConfig(safety=SafetyConfig(**safety),
-                                                   smoothing=LIMITS, execute_ticks=execute_ticks),
+                                                   smoothing=LIMITS, execute_ticks=execute_ticks,
+                                                   relative_joints=relative_joints,
+                                                   rebase_relative=rebase_relative),
                                   model.infer, model.rollback)
     controller.enabled = True
     return controller, model
@@ -99,6 +101,22 @@ def test_consecutive_ticks_are_continuous_and_within_limits():
             step = np.abs(trajectory.q[0] - expected.q).max()
             assert step <= LIMITS.max_velocity / LIMITS.rate_hz + 1e-6
         previous = (trajectory, now)
+
+
+@pytest.mark.parametrize('relative_joints, rebase, rebased', [
+    (6, True, True), (6, False, False), (0, True, False)])
+def test_a_relative_chunk_is_rebased_at_the_commanded_position(relative_joints, rebase,
+                                                               rebased):
+    """The arm lags its command: measured at HOME while commanded ahead. A relative chunk's
+    joint motion then starts from the commanded position; an absolute chunk is left alone."""
+    controller, model = make(relative_joints=relative_joints, rebase_relative=rebase)
+    controller.tick(inputs(0.0))
+    commanded = controller.commanded_motion(0.3, HOME).q
+    assert np.abs(commanded - HOME).min() > 0.005         # it had moved on by then
+    result = controller.tick(inputs(0.3, joints=HOME))    # the measured joints lag behind
+    chunk = result.chunk[:, :6]
+    expected = chunk + (commanded - HOME) if rebased else chunk
+    np.testing.assert_allclose(result.trajectory.q[-1], expected[-1], atol=1e-6)
 
 
 def test_disabled_publishes_nothing():
@@ -234,6 +252,11 @@ def test_execute_ticks_still_rejects_a_non_finite_chunk():
     result = controller.tick(inputs(0.1))
     assert result.hold == 'non_finite' and model.rollbacks == 1
     assert result.trajectory is not None and np.all(result.trajectory.qd[-1] == 0)   # brakes
+
+
+def test_relative_joints_out_of_range_are_refused():
+    with pytest.raises(ValueError, match='relative_joints must be in'):
+        ControllerConfig(relative_joints=7)
 
 
 def test_execute_ticks_below_one_is_refused():

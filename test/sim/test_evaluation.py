@@ -45,8 +45,8 @@ def test_the_expert_chunks_fail_where_the_smoothing_cannot_follow_them(monkeypat
     import remem_vla_ros.control.controller as controller
     from remem_vla_ros.control.smoothing import SmoothingConfig
     tight = controller.ControllerConfig
-    monkeypatch.setattr(controller, 'ControllerConfig', lambda fps: tight(
-        fps=fps, smoothing=SmoothingConfig(max_acceleration=2.0, max_jerk=20.0)))
+    monkeypatch.setattr(controller, 'ControllerConfig', lambda **given: tight(**{
+        **given, 'smoothing': SmoothingConfig(max_acceleration=2.0, max_jerk=20.0)}))
     result = evaluate('spatial', 1, 'expert-chunks', seed=100_000, progress=False)
     assert result['success_rate'] == 0.0
 
