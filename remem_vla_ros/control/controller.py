@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from remem_vla_ros.control.gripper import GripperCommander
-from remem_vla_ros.control.safety import (SafetyConfig, clamp_to_limits, non_finite,
-                                          stale_inputs, start_deviation)
+from remem_vla_ros.control.safety import (SafetyConfig, clamp_to_limits, keep_within_limits,
+                                          non_finite, stale_inputs, start_deviation)
 from remem_vla_ros.control.smoothing import (JointMotion, SmoothingConfig, SmoothingError,
                                              Trajectory, brake, smooth)
 
@@ -173,6 +173,8 @@ class PolicyController:
             held = self.hold(now, 'smoothing_failed')
             held.chunk = chunk
             return held
+        trajectory, clipped = keep_within_limits(trajectory, self.config.safety)
+        self.counters['clamped'] += clipped
         result.smoothing_ms = (time.perf_counter() - began) * 1e3
         self.commanded = _Commanded(trajectory, now, chunk)
         self.braking = False

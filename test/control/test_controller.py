@@ -164,6 +164,28 @@ def test_out_of_limit_targets_are_clamped_and_counted():
     assert controller.counters['clamped'] > 0
 
 
+def test_targets_at_the_urdf_limit_stay_inside_it():
+    """A chunk that asks for the elbow past pi (a policy scored this in fast mode, and the
+    controller rejected the whole trajectory) is published strictly inside the limits, which
+    by default are the UR5 URDF's own."""
+    from remem_vla_ros.control.safety import LIMIT_MARGIN_RAD, SafetyConfig
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+    limits = UR5Kinematics().limits
+    np.testing.assert_allclose(SafetyConfig().upper, limits.upper, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(SafetyConfig().lower, limits.lower, rtol=0, atol=1e-12)
+    controller, model = make(max_start_deviation_rad=10.0)
+    elbow_to = np.concatenate([np.linspace(HOME[2], 3.3, 30)[:, None]])
+    model.next = lambda chunk: np.concatenate([chunk[:, :2], elbow_to, chunk[:, 3:]], 1)
+    result = controller.tick(inputs(0.0))
+    # The smoother carried it past the clamped target (pi - LIMIT_MARGIN_RAD), not past pi.
+    assert result.trajectory.q[:, 2].max() <= limits.upper[2]
+    assert result.trajectory.q[:, 2].max() > limits.upper[2] - LIMIT_MARGIN_RAD
+    assert controller.counters['clamped'] > 0
+    # Where a point was held at the limit it rests there.
+    at_limit = result.trajectory.q[:, 2] == limits.upper[2]
+    assert np.all(result.trajectory.qd[at_limit, 2] == 0)
+
+
 def test_gripper_command_only_on_change_with_hysteresis():
     g = GripperCommander(0.5, 0.2)
     assert [g.update(v) for v in (0.9, 0.8, 0.45, 0.39, 0.5, 0.61)] == [1.0, None, None, 0.0,
