@@ -111,15 +111,15 @@ def add_perturb_options(parser: argparse.ArgumentParser, where: str) -> None:
         'turns perturbations on, the others keep their defaults. A perturbed episode the '
         'expert fails is played again with other draws (up to 5 times).')
     group.add_argument('--perturb-rate', type=float, metavar='HZ',
-                        help='perturbations per second, a Poisson process (default '
-                        f'{default.rate_hz})')
+                       help='perturbations per second, a Poisson process (default '
+                       f'{default.rate_hz})')
     group.add_argument('--perturb-size', type=float, metavar='RAD',
-                        help='standard deviation of one on each of the base, shoulder and '
-                        f'elbow joints (default {default.size_rad} rad, about 1.5 cm at the tip; '
-                        'at most 0.1)')
+                       help='standard deviation of one on each of the base, shoulder and '
+                       f'elbow joints (default {default.size_rad} rad, about 1.5 cm at the tip; '
+                       'at most 0.1)')
     group.add_argument('--perturb-recover-s', type=float, metavar='S',
-                        help='time constant of the return to the path (default '
-                        f'{default.recover_s} s)')
+                       help='time constant of the return to the path (default '
+                       f'{default.recover_s} s)')
 
 
 def _gen_demos(args: argparse.Namespace) -> int:

@@ -77,7 +77,8 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
 
     :param perturbation: knock the expert off its path (sim/perturbation.py). That can make
         it miss a grasp, so a failed perturbed episode is played again with other draws
-        (the same task instance), up to PERTURBED_ATTEMPTS times; the bag holds the last attempt.
+        (the same task instance), up to PERTURBED_ATTEMPTS times; the bag holds the last
+        attempt.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -88,8 +89,8 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
         events = _BagEvents(typestore)
         events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
                               typestore.types['std_msgs/msg/String'](data=instruction)))
-        perturbations = (None if perturbation is None
-                  else Perturbations(perturbation, np.random.default_rng([seed, attempt, 2])))
+        perturbations = None if perturbation is None else Perturbations(
+            perturbation, np.random.default_rng([seed, attempt, 2]))
         try:
             outcome = run_episode(task, seed, 'expert', options, kinematics=kinematics,
                                   observer=events, perturbations=perturbations)
