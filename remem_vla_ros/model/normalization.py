@@ -57,5 +57,9 @@ class RangeNormalizer(nn.Module):
         center, half, moves = self._center_half()
         return torch.where(moves, x * half + center, center.expand_as(x))
 
+    def still(self) -> list[bool]:
+        """Per dimension (flattened): whether it is treated as constant."""
+        return (~self._center_half()[2]).flatten().tolist()
+
     def stats(self) -> dict[str, list[float]]:
         return {'min': self.low.tolist(), 'max': self.high.tolist()}

@@ -27,6 +27,7 @@ from remem_vla_ros.data.dataset import LeRobotDataset
 from remem_vla_ros.data.lerobot import DatasetError
 from remem_vla_ros.data.streaming import SlotStreamer, StreamConfig, StreamError
 from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
+from remem_vla_ros.model.normalization import STILL_HALF_RANGE
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.training import distributed
 from remem_vla_ros.training.config import TrainConfig
@@ -160,6 +161,13 @@ class Trainer:
         self.policy = ReMemVLA(c).to(self.device)
         stats = self.dataset.stats
         self.policy.set_normalization(self._action_stats(stats), stats['observation.state'])
+        if self.policy_config.use_state:
+            names = self.dataset.state_names or [f'state[{i}]' for i in
+                                                 range(self.policy_config.state_dim)]
+            still = [n for n, s in zip(names, self.policy.state_normalizer.still()) if s]
+            if still:    # a leak shows here (model/normalization.py says why)
+                log.info('state dimensions the data holds within +-%g, fed as constants: %s',
+                         STILL_HALF_RANGE, ', '.join(still))
         self.params = self.policy.trainable_parameters()
         self.optimizer = torch.optim.AdamW(self.params, lr=config.lr,
                                            weight_decay=config.weight_decay)

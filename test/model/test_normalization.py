@@ -16,6 +16,7 @@ def test_a_joint_held_still_maps_to_zero_whatever_it_reads_and_back_to_its_const
     # stretching the range to [-1, 1] would have fed the model about -60.
     x = norm.normalize(torch.tensor([[0.75, -1.5707]]))
     assert x.tolist() == [[0.5, 0.0]]
+    assert norm.still() == [False, True]
     back = norm.unnormalize(torch.tensor([[0.5, 1.0]]))
     assert back[0, 0].item() == pytest.approx(0.75)
     assert back[0, 1].item() == pytest.approx(sum(WRIST_2) / 2, abs=1e-7)

@@ -29,7 +29,10 @@ def frame(phase: float, camera: int, size: int) -> np.ndarray:
 
 
 def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
-                  cameras=CAMERAS, drop_feature: str | None = None) -> Path:
+                  cameras=CAMERAS, drop_feature: str | None = None,
+                  still_joint: int | None = None) -> Path:
+    """:param still_joint: that joint held at -pi/2 with microradians of round-off, as the
+        simulated expert's wrist_2."""
     state_names = (*JOINTS, 'gripper')
     features = make_features(cameras, size, state_names, state_names)
     if drop_feature:
@@ -40,6 +43,8 @@ def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
     for e, n in enumerate(lengths):
         phase = (np.arange(n + 1) + 3 * e) / 17.0
         joints = 0.5 * np.sin(2 * np.pi * phase[:, None] + np.arange(6))
+        if still_joint is not None:
+            joints[:, still_joint] = -np.pi / 2 + 1e-6 * np.sin(7 * phase)
         gripper = (np.sin(2 * np.pi * phase) > 0).astype(np.float64)[:, None]
         states = np.concatenate([joints, gripper], 1).astype(np.float32)
         placement = writer.place(n, 'follow the bar')

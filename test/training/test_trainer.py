@@ -59,17 +59,31 @@ def test_the_loss_falls(dataset, tmp_path):
     assert info.fps == 10.0 and info.joint_names[0] == 'shoulder_pan_joint'
 
 
-def test_a_relative_frame_run_saves_the_per_step_chunk_range(dataset, tmp_path):
+def test_a_state_joint_the_data_holds_still_is_named_in_the_log(tmp_path, caplog):
+    import logging
+    caplog.set_level(logging.INFO, logger='remem_vla_ros.training.trainer')
+    held = write_dataset(tmp_path / 'ds', still_joint=4)
+    Trainer(config(held, tmp_path / 'run', 'model.use_state=true'))
+    assert [r.getMessage() for r in caplog.records if 'fed as constants' in r.getMessage()] \
+        == ['state dimensions the data holds within +-0.001, fed as constants: wrist_2_joint']
+
+
+def test_a_relative_frame_run_saves_the_per_step_chunk_range(dataset, tmp_path, caplog):
     """action_frame=relative: the checkpoint's action stats are the range of every episode's
-    chunks minus their start state, per chunk step (computed here independently)."""
+    chunks minus their start state, per chunk step (computed here independently). No state
+    dimension of this data is held still, so the log names none."""
+    import logging
+
     import numpy as np
 
     from remem_vla_ros.data.dataset import LeRobotDataset
+    caplog.set_level(logging.INFO, logger='remem_vla_ros.training.trainer')
     trainer = Trainer(config(dataset, tmp_path / 'run', 'model.use_state=true',
                              'model.action_frame=relative'))
+    assert not [r for r in caplog.records if 'fed as constants' in r.getMessage()]
+    data = LeRobotDataset(dataset)
     trainer.fit()
     policy, _ = load_checkpoint(tmp_path / 'run')
-    data = LeRobotDataset(dataset)
     chunks = []
     for e in range(data.num_episodes):
         state, action = data.read_state_action(e)
