@@ -79,6 +79,15 @@ def _task_options(args: argparse.Namespace, command: str) -> dict | None:
     return options
 
 
+def _execute_ticks_valid(args: argparse.Namespace, command: str) -> bool:
+    """--execute-ticks is unset or >= 1 (reported if not)."""
+    if args.execute_ticks is not None and args.execute_ticks < 1:
+        print(f'remem-vla {command}: --execute-ticks must be >= 1, got {args.execute_ticks}',
+              file=sys.stderr)
+        return False
+    return True
+
+
 def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = True):
     """The --perturb-* flags as a Perturbation; None without them; False (reported) if they are
     invalid or the recording cannot perturb (``can_perturb``)."""
@@ -102,14 +111,14 @@ def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = Tr
 
 def add_perturb_options(parser: argparse.ArgumentParser, where: str) -> None:
     """--perturb-rate/-size/-recover-s (read back by _perturbation)."""
-    from remem_vla_ros.sim.perturbation import Perturbation
+    from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbation
     default = Perturbation()
     group = parser.add_argument_group(
         f'perturbed demos ({where})',
         'Knock the expert off its path at random moments; it steers back, so the demos show '
         'the way back from where a drifting policy ends up (DART). Giving any of these '
         'turns perturbations on, the others keep their defaults. A perturbed episode the '
-        'expert fails is played again with other draws (up to 5 times).')
+        f'expert fails is played again with other draws (up to {ATTEMPTS} times).')
     group.add_argument('--perturb-rate', type=float, metavar='HZ',
                        help='perturbations per second, a Poisson process (default '
                        f'{default.rate_hz})')
@@ -158,9 +167,7 @@ def _eval(args: argparse.Namespace) -> int:
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
-    if args.execute_ticks is not None and args.execute_ticks < 1:
-        print(f'remem-vla eval: --execute-ticks must be >= 1, got {args.execute_ticks}',
-              file=sys.stderr)
+    if not _execute_ticks_valid(args, 'eval'):
         return 2
     options = _task_options(args, 'eval')
     if options is None:
@@ -188,9 +195,7 @@ def _ablation(args: argparse.Namespace) -> int:
     perturbation = _perturbation(args, 'ablation')
     if perturbation is False:
         return 2
-    if args.execute_ticks is not None and args.execute_ticks < 1:
-        print(f'remem-vla ablation: --execute-ticks must be >= 1, got {args.execute_ticks}',
-              file=sys.stderr)
+    if not _execute_ticks_valid(args, 'ablation'):
         return 2
     try:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,

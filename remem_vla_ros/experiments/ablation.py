@@ -52,6 +52,11 @@ def _done(path: Path, info: dict[str, Any]) -> None:
     (path / 'done.json').write_text(json.dumps(info, indent=2) + '\n')
 
 
+def _as_record(perturbation) -> dict[str, Any] | None:
+    """How the demos were perturbed, for done.json and results.json (None: plain demos)."""
+    return None if perturbation is None else dataclasses.asdict(perturbation)
+
+
 def record(out: Path, tasks: list[str], demos: int, progress: bool,
            perturbation=None) -> None:
     from remem_vla_ros.sim.fast_demos import record_demos
@@ -68,8 +73,7 @@ def record(out: Path, tasks: list[str], demos: int, progress: bool,
         if failed:
             raise RuntimeError(f'the {task} expert failed {len(failed)} demos: {failed[:3]}')
         _done(path, {'demos': demos, 'seconds': round(time.monotonic() - start, 1),
-                     'perturbation': None if perturbation is None
-                     else dataclasses.asdict(perturbation)})
+                     'perturbation': _as_record(perturbation)})
 
 
 def convert(out: Path, tasks: list[str], progress: bool) -> Path:
@@ -226,7 +230,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
                                        for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'execute_ticks': execute_ticks,
-               'perturbation': None if perturbation is None else dataclasses.asdict(perturbation),
+               'perturbation': _as_record(perturbation),
                'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),

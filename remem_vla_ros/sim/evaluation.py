@@ -16,7 +16,6 @@ TAIL_S), unless ``max_duration_s`` says otherwise.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -130,10 +129,9 @@ class _CheckpointPolicy:
         self.runner = runner
         self.scene = scene
         runner.reset(scene.episode.instruction)
+        given = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
         config = ControllerConfig(fps=runner.info.fps,
-                                  relative_joints=getattr(runner, 'relative_joints', 0))
-        if execute_ticks is not None:
-            config = dataclasses.replace(config, execute_ticks=execute_ticks)
+                                  relative_joints=getattr(runner, 'relative_joints', 0), **given)
         self.controller = PolicyController(config, runner.infer, runner.rollback)
         self.controller.enabled = True
         self.duration = duration_s

@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from remem_vla_ros.sim.evaluation import Outcome, run_episode
-from remem_vla_ros.sim.perturbation import Perturbation, Perturbations
+from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbation, Perturbations
 from remem_vla_ros.sim.tasks import make_episode
 from remem_vla_ros.sim.trajectory_controller import TrajectoryRejected
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
@@ -33,7 +33,6 @@ CAMERA_TOPICS = {'wrist': '/wrist_camera/color/image_raw',
                  'third_person': '/third_person_camera/color/image_raw'}
 GRIPPER_JOINT = 'robotiq_85_left_knuckle_joint'
 START_NS = 1_700_000_000_000_000_000
-PERTURBED_ATTEMPTS = 5   # perturbed demos: tries per episode before its failure is reported
 
 
 class _BagEvents:
@@ -77,7 +76,7 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
 
     :param perturbation: knock the expert off its path (sim/perturbation.py). That can make
         it miss a grasp, so a failed perturbed episode is played again with other draws
-        (the same task instance), up to PERTURBED_ATTEMPTS times; the bag holds the last
+        (the same task instance), up to perturbation.ATTEMPTS times; the bag holds the last
         attempt.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -85,7 +84,7 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
     instruction = make_episode(task, seed, **(options or {})).instruction
-    for attempt in range(PERTURBED_ATTEMPTS if perturbation is not None else 1):
+    for attempt in range(ATTEMPTS if perturbation is not None else 1):
         events = _BagEvents(typestore)
         events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
                               typestore.types['std_msgs/msg/String'](data=instruction)))

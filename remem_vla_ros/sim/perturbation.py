@@ -22,6 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 
+ATTEMPTS = 5     # a perturbed demo the expert fails is played this often before it counts
+
+
 @dataclass(frozen=True)
 class Perturbation:
     """How the expert is perturbed (``rate_hz=0``: never, the plain expert)."""
