@@ -263,19 +263,18 @@ def _open_loop(args: argparse.Namespace) -> int:
     try:
         dataset = LeRobotDataset(args.dataset)
         runner = PolicyRunner(args.checkpoint)
-        report = open_loop(runner, dataset, args.episodes, args.rows,
-                           progress=not args.no_progress)
+        report, ticks = open_loop(runner, dataset, args.episodes, args.rows,
+                                  progress=not args.no_progress)
     except (CheckpointError, DatasetError, ValueError) as error:
         print(f'remem-vla open-loop: {error}', file=sys.stderr)
         return 1
-    ticks = report.pop('_ticks')
     print(json.dumps(report['rows'], indent=2))
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({'checkpoint': args.checkpoint, 'dataset': args.dataset,
                                     **report}, indent=2) + '\n')
-        plot_open_loop({**report, '_ticks': ticks}, dataset.fps, path.with_suffix('.png'))
+        plot_open_loop(ticks, dataset.fps, path.with_suffix('.png'))
     return 0
 
 

@@ -24,12 +24,9 @@ ROWS = (0, 4, 9, 14, 29)        # chunk rows reported: 0.1, 0.5, 1, 1.5 and 3 s 
 
 def fingertips(kinematics, joints: np.ndarray) -> np.ndarray:
     """(N, 6) joint positions -> (N, 3) fingertip positions in the base frame, m."""
-    from remem_vla_ros.sim.world import TIP_OFFSET
-    tips = []
-    for q in np.asarray(joints, dtype=float):
-        rotation, position = kinematics.tool0_transform(q)
-        tips.append(position + rotation[:, 2] * TIP_OFFSET)
-    return np.array(tips)
+    from remem_vla_ros.sim.world import fingertip
+    return np.array([fingertip(*kinematics.tool0_transform(q))
+                     for q in np.asarray(joints, dtype=float)])
 
 
 def episode_errors(runner, frames: list, rows: Iterable[int], kinematics
@@ -59,9 +56,10 @@ def episode_errors(runner, frames: list, rows: Iterable[int], kinematics
 
 
 def open_loop(runner, dataset, episodes: list[int], rows: Iterable[int] = ROWS,
-              progress: bool = True) -> dict[str, Any]:
+              progress: bool = True) -> tuple[dict[str, Any], dict[str, dict[str, list]]]:
     """The report: per row, the tip error's mean / p90 / max in cm and the gripper agreement,
-    over all ticks of ``episodes`` and per episode; plus the per-tick errors for plotting."""
+    over all ticks of ``episodes`` and per episode; and the per-tick errors for plotting
+    ({episode: {row: [m per tick]}}, what plot_open_loop draws)."""
     from tqdm import tqdm
 
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
@@ -91,26 +89,27 @@ def open_loop(runner, dataset, episodes: list[int], rows: Iterable[int] = ROWS,
     for e in episodes:
         report['per_episode'][str(e)] = {str(k): summary(v['tip_error_m'], v['gripper_agrees'])
                                          for k, v in per_episode[e].items()}
-    report['_ticks'] = {str(e): {str(k): v['tip_error_m'].tolist()
-                                 for k, v in per_episode[e].items()} for e in episodes}
-    return report
+    ticks = {str(e): {str(k): v['tip_error_m'].tolist() for k, v in per_episode[e].items()}
+             for e in episodes}
+    return report, ticks
 
 
-def plot_open_loop(report: dict[str, Any], fps: float, path: Path) -> None:
-    """Tip error per tick over each episode, one line per row; the 3 cm grasp tolerance."""
+def plot_open_loop(ticks: dict[str, dict[str, list]], fps: float, path: Path) -> None:
+    """Tip error per tick over each episode (open_loop's second value), one line per row; the
+    3 cm grasp tolerance."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    episodes = list(report['_ticks'])
+    episodes = list(ticks)
     fig, axes = plt.subplots(len(episodes), 1, figsize=(8, 2.2 * len(episodes)), squeeze=False)
     for ax, e in zip(axes[:, 0], episodes):
-        for k, errors in report['_ticks'][e].items():
+        for k, errors in ticks[e].items():
             ax.plot(np.arange(len(errors)) / fps, 100 * np.array(errors),
                     label=f'row {k} ({(int(k) + 1) / fps:g} s ahead)', lw=1)
         ax.axhline(3.0, color='k', ls=':', lw=1)
         ax.set_ylabel(f'episode {e}\ntip error, cm')
-    axes[0, 0].legend(fontsize=7, ncol=len(report['rows']))
+    axes[0, 0].legend(fontsize=7, ncol=len(ticks[episodes[0]]))
     axes[-1, 0].set_xlabel('episode time, s (dotted: the 3 cm grasp tolerance)')
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -65,8 +65,7 @@ class PolicyRunner:
     def relative_joints(self) -> int:
         """Joints whose chunk is relative to the measured state (ControllerConfig's), 0 for an
         absolute-frame checkpoint."""
-        c = self.policy.config
-        return c.relative_joints if c.action_frame == 'relative' else 0
+        return self.policy.config.shifted_joints
 
     @property
     def step(self) -> int:

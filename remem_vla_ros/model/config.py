@@ -276,6 +276,12 @@ class PolicyConfig:
         """Leading action dimensions that are joints (all but the gripper, the last)."""
         return self.action_dim - 1
 
+    @property
+    def shifted_joints(self) -> int:
+        """Leading action dimensions the action frame measures from the joint state:
+        relative_joints in the 'relative' frame, 0 in the 'absolute'."""
+        return self.relative_joints if self.action_frame == 'relative' else 0
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 

@@ -78,9 +78,9 @@ class ReMemVLA(nn.Module):
                       sign: int) -> torch.Tensor:
         """The chunk's joints minus (sign -1) or plus (+1) the current joint state: between
         the robot's absolute chunk and what the head models (identity when 'absolute')."""
-        if self.config.action_frame == 'absolute':
+        joints = self.config.shifted_joints
+        if joints == 0:
             return chunk
-        joints = self.config.relative_joints
         offset = torch.zeros_like(chunk[:, :1])
         offset[..., :joints] = state[:, None, :joints].to(chunk.dtype)
         return chunk + sign * offset

@@ -31,6 +31,17 @@ TOUCH_RADIUS = 0.025     # m
 TOUCH_HEIGHT = 0.02      # m above a block's top face
 
 
+def fingertip(tool_rotation: np.ndarray, tool_position: np.ndarray) -> np.ndarray:
+    """The fingertips' position from tool0's pose (rotation matrix, position), base frame."""
+    return tool_position + tool_rotation[:, 2] * TIP_OFFSET
+
+
+def tool_position_for(fingertip_position: np.ndarray, tool_rotation: np.ndarray) -> np.ndarray:
+    """Where tool0 must be for the fingertips to reach ``fingertip_position`` (fingertip's
+    inverse)."""
+    return np.asarray(fingertip_position) - tool_rotation[:, 2] * TIP_OFFSET
+
+
 @dataclass
 class Block:
     name: str
@@ -107,7 +118,7 @@ class World:
         """Advance by ``dt`` with the arm's tool0 pose and the gripper's binary state."""
         self.time += dt
         previous = self.tip
-        self.tip = tool_position + tool_rotation[:, 2] * TIP_OFFSET
+        self.tip = fingertip(tool_rotation, tool_position)
         closing = gripper_closed and not self.gripper_closed
         opening = self.gripper_closed and not gripper_closed
         self.gripper_closed = gripper_closed

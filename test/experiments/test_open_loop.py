@@ -44,17 +44,19 @@ class _Replay:
 def test_the_demo_itself_scores_zero_and_a_known_offset_its_distance(demo_dataset):
     dataset = LeRobotDataset(demo_dataset)
     actions = dataset.read_state_action(0)[1].astype(float)
-    exact = open_loop(_Replay(actions, np.zeros(7)), dataset, [0], rows=(0, 9), progress=False)
+    exact, ticks = open_loop(_Replay(actions, np.zeros(7)), dataset, [0], rows=(0, 9),
+                             progress=False)
     for row in ('0', '9'):
         assert exact['rows'][row]['tip_error_cm_max'] == 0.0
         assert exact['rows'][row]['gripper_agreement'] == 1.0
-    assert exact['rows']['9']['ticks'] == len(actions) - 9
+    assert exact['rows']['9']['ticks'] == len(actions) - 9 == len(ticks['0']['9'])
+    assert max(ticks['0']['0']) == 0.0
     # Base joint +0.1 rad rotates the tip about the vertical axis: it moves 2 r sin(0.05),
     # r the tip's horizontal distance from the axis; the gripper row flipped never agrees.
     offset = np.array([0.1, 0, 0, 0, 0, 0, 0.0])
     flipped = actions.copy()
     flipped[:, 6] = 1 - flipped[:, 6]
-    turned = open_loop(_Replay(flipped, offset), dataset, [0], rows=(0,), progress=False)
+    turned, _ = open_loop(_Replay(flipped, offset), dataset, [0], rows=(0,), progress=False)
     from remem_vla_ros.experiments.open_loop import fingertips
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
     radius = np.linalg.norm(fingertips(UR5Kinematics(), actions[:, :6])[:, :2], axis=1)

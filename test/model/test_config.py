@@ -53,3 +53,10 @@ def test_config_module_imports_without_torch():
     code = ('import sys; import remem_vla_ros.model.config as c; c.preset("qwen3vl-2b"); '
             'assert "torch" not in sys.modules, "config imported torch"')
     subprocess.run([sys.executable, '-c', code], check=True)
+
+
+def test_only_the_relative_frame_shifts_the_joints_by_the_state():
+    absolute = preset('tiny').replace(use_state=True)
+    relative = absolute.replace(action_frame='relative')
+    assert absolute.shifted_joints == 0
+    assert relative.shifted_joints == relative.relative_joints == relative.action_dim - 1 == 6

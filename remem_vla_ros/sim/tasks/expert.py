@@ -12,7 +12,7 @@ import numpy as np
 
 from remem_vla_ros.sim.tasks.common import Episode, HOME
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
-from remem_vla_ros.sim.world import TIP_OFFSET
+from remem_vla_ros.sim.world import tool_position_for
 
 
 class Expert:
@@ -26,7 +26,7 @@ class Expert:
         self.keyframes = [(0.0, q, False)]
         t = 0.0
         for w in episode.waypoints:
-            tool = np.array(w.tip) - self.rotation[:, 2] * TIP_OFFSET
+            tool = tool_position_for(w.tip, self.rotation)
             q = kinematics.inverse(tool, self.rotation, q)
             t += w.seconds
             self.keyframes.append((t, q, w.closed))
