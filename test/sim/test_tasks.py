@@ -10,7 +10,7 @@ import pytest
 
 from remem_vla_ros.sim.render import THIRD_PERSON, render, wrist_camera
 from remem_vla_ros.sim.tasks import Expert, HOME, make_episode, READY, run_expert, TASKS
-from remem_vla_ros.sim.tasks.common import PAUSE_S
+from remem_vla_ros.sim.tasks.common import PAUSE_S, PRESS_DWELL_S
 from remem_vla_ros.sim.tasks.temporal import best_hazard
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
@@ -158,6 +158,16 @@ def test_temporal_holds_are_measured_as_planned(kinematics):
         episode = make_episode('temporal', 0, hold_s=hold)
         run_expert(episode, kinematics, fps=125.0)
         assert episode.world.button('button').holds == [pytest.approx(hold, abs=0.02)]
+
+
+@pytest.mark.parametrize('task', ['spatial', 'sequential'])
+def test_a_plain_press_stays_down_for_several_10_hz_frames(task, kinematics):
+    # Run at the demos' 10 Hz: the button is down at least 0.5 s (it was 0.3 s, a dip the
+    # policies did not learn).
+    episode = make_episode(task, 0)
+    run_expert(episode, kinematics, fps=10.0)
+    holds = [h for b in episode.world.buttons for h in b.holds]
+    assert holds and min(holds) >= PRESS_DWELL_S + 0.1 - 1e-6, holds
 
 
 @pytest.mark.parametrize('task', TASKS)

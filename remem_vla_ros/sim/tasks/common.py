@@ -22,6 +22,10 @@ CLEAR_Z = 0.15           # m, tip height when moving between places
 GRASP_Z = 0.02
 READY = (0.40, 0.0, CLEAR_Z)      # where the arm waits between steps: the frame looks the same
 PAUSE_S = 0.5            # the arm rests at READY this long before a memory decision
+# A plain press rests this long at the bottom. Without it the tip is below the button's press
+# height for 0.2 s: two frames of a 10 Hz demo, a dip the policies' chunks smoothed away (a
+# trained policy, fed its own demo, dipped to 2.2-3.9 cm against the demo's 1.4 cm).
+PRESS_DWELL_S = 0.4
 COLORS = {'red': (220, 50, 40), 'green': (40, 170, 60), 'yellow': (230, 200, 40)}
 
 
@@ -145,7 +149,7 @@ def place(xy, seconds: float = 1.5) -> list[Waypoint]:
             Waypoint((x, y, GRASP_Z), False, 0.7), Waypoint((x, y, CLEAR_Z), False, 0.8)]
 
 
-def press(xy, closed: bool = False, hold_s: float = 0.0, seconds: float = 1.2
+def press(xy, closed: bool = False, hold_s: float = PRESS_DWELL_S, seconds: float = 1.2
           ) -> list[Waypoint]:
     """Press a button (tip to 1 cm), hold ``hold_s`` there, come back up."""
     x, y = xy
