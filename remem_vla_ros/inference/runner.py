@@ -77,14 +77,18 @@ class PolicyRunner:
         """The memory before the last tick (what ``rollback`` restores)."""
         return self._previous
 
-    def reset(self, instruction: str | None = None) -> None:
-        """A new episode: both memory levels cleared, step 0, the DDIM noise reseeded (the same
-        observations then give the same chunks as in the previous episode)."""
+    def reset(self, instruction: str | None = None, noise_seed: int | None = None) -> None:
+        """A new episode: both memory levels cleared, step 0, the DDIM noise reseeded.
+
+        :param noise_seed: this episode's DDIM noise stream. None: the runner's ``seed``, so
+            the same observations give the same chunks as in the previous episode (a replay);
+            an evaluation passes each episode's own seed, or every episode of a scene that
+            differs only by the seed would be the same rollout."""
         if instruction is not None:
             self.instruction = instruction
         self.memory = self.policy.initial_memory(1)
         self._previous = self.memory
-        self.generator.manual_seed(self.seed)
+        self.generator.manual_seed(self.seed if noise_seed is None else noise_seed)
 
     def infer(self, images: dict[str, np.ndarray], state: np.ndarray | None = None,
               want_pop: bool = False) -> Inference:

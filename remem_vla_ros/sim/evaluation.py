@@ -103,7 +103,7 @@ class _ExpertChunks:
         self.chunk_size = chunk_size
         self.tick = 0
 
-    def reset(self, instruction: str | None = None) -> None:
+    def reset(self, instruction: str | None = None, noise_seed: int | None = None) -> None:
         self.tick = 0
 
     def infer(self, images, state=None, want_pop: bool = False):
@@ -128,7 +128,9 @@ class _CheckpointPolicy:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
-        runner.reset(scene.episode.instruction)
+        # The episode's seed draws its noise too: spatial scenes differ only by the start pad,
+        # so with one noise stream all episodes of a pad were one and the same rollout.
+        runner.reset(scene.episode.instruction, noise_seed=scene.episode.seed)
         given = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
         config = ControllerConfig(fps=runner.info.fps,
                                   relative_joints=getattr(runner, 'relative_joints', 0), **given)

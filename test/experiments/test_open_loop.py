@@ -32,7 +32,7 @@ class _Replay:
     def __init__(self, actions: np.ndarray, offset: np.ndarray, chunk: int = 30) -> None:
         self.actions, self.offset, self.chunk = actions, offset, chunk
 
-    def reset(self, instruction=None) -> None:
+    def reset(self, instruction=None, noise_seed=None) -> None:
         self.tick = 0
 
     def infer(self, images, state=None):

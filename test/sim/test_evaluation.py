@@ -5,6 +5,7 @@ the memoryless oracle does what its plan does; a checkpoint runs through PolicyR
 PolicyController; bad options are refused before any work."""
 import json
 
+import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
@@ -70,6 +71,22 @@ def test_a_checkpoint_runs_closed_loop(tmp_path):
     outcome = run_episode('spatial', 0, 'checkpoint', runner=PolicyRunner(path),
                           max_duration_s=2.0)
     assert outcome.success is False and outcome.cause == 'block never placed at the centre'
+
+
+def test_each_episode_draws_its_own_noise_and_a_seed_replays_exactly(tmp_path):
+    # Spatial episodes of one start pad render identically, so only the noise tells them apart.
+    from remem_vla_ros.inference.runner import PolicyRunner
+    from remem_vla_ros.sim.evaluation import run_episode
+    runner = PolicyRunner(tiny_checkpoint(tmp_path / 'ckpt'))
+    chunks = {}
+    for seed in (100000, 100006, 100000):           # the same (left) start pad
+        ticks = []
+        run_episode('spatial', seed, 'checkpoint', runner=runner, max_duration_s=0.3,
+                    on_tick=lambda t, frames, result, r: ticks.append(result.chunk))
+        chunks.setdefault(seed, []).append(np.array(ticks[0]))
+    assert make_episode('spatial', 100000).info == make_episode('spatial', 100006).info
+    np.testing.assert_array_equal(chunks[100000][0], chunks[100000][1])
+    assert not np.allclose(chunks[100000][0], chunks[100006][0])
 
 
 @pytest.fixture(scope='module')
