@@ -22,9 +22,9 @@ CLEAR_Z = 0.15           # m, tip height when moving between places
 GRASP_Z = 0.02
 READY = (0.40, 0.0, CLEAR_Z)      # where the arm waits between steps: the frame looks the same
 PAUSE_S = 0.5            # the arm rests at READY this long before a memory decision
-# A plain press rests this long at the bottom. Without it the tip is below the button's press
-# height for 0.2 s: two frames of a 10 Hz demo, a dip the policies' chunks smoothed away (a
-# trained policy, fed its own demo, dipped to 2.2-3.9 cm against the demo's 1.4 cm).
+# A plain press rests this long at the bottom. Without it the button was down for 0.3 s: one
+# to three frames of a 10 Hz demo, a dip the policies' chunks smoothed away (a trained policy,
+# fed its own demos, dipped to 2.2-3.9 cm against the demos' 1.4 cm).
 PRESS_DWELL_S = 0.4
 COLORS = {'red': (220, 50, 40), 'green': (40, 170, 60), 'yellow': (230, 200, 40)}
 
