@@ -42,7 +42,7 @@ class ControllerConfig:
     # memory sees every frame; only the command waits.
     execute_ticks: int = 1
     # A relative-frame checkpoint's chunk is its joints' motion added to the measured joints
-    # (set from the checkpoint: PolicyConfig.relative_joints, 0 for absolute chunks). The
+    # (set from the checkpoint: PolicyConfig.shifted_joints, 0 for absolute chunks). The
     # arm's controller runs behind its command by about velocity x its lag, so a chunk
     # anchored at the measured joints every tick asks for less than the demo's motion: with
     # one-tick replanning the fingertip covered 76-78 % of the expert's path in the first 2 s

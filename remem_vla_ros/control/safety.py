@@ -9,6 +9,7 @@ at full speed); targets outside the URDF limits are clamped and counted.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -67,7 +68,6 @@ def keep_within_limits(trajectory, config: SafetyConfig):
     few milliradians past a target it approaches fast (4 mrad past the elbow's pi - 1 mrad in
     a test); a clipped point rests there (zero velocity and acceleration), so the command
     stays consistent where it stops."""
-    import dataclasses
     lower, upper = np.asarray(config.lower), np.asarray(config.upper)
     outside = (trajectory.q < lower) | (trajectory.q > upper)
     if not outside.any():

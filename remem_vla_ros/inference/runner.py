@@ -63,8 +63,8 @@ class PolicyRunner:
 
     @property
     def relative_joints(self) -> int:
-        """Joints whose chunk is relative to the measured state (ControllerConfig's), 0 for an
-        absolute-frame checkpoint."""
+        """Joints whose chunk is relative to the joint state (PolicyConfig.shifted_joints; what
+        ControllerConfig.relative_joints takes), 0 for an absolute-frame checkpoint."""
         return self.policy.config.shifted_joints
 
     @property

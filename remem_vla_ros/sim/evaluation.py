@@ -101,6 +101,7 @@ class _ExpertChunks:
         self.expert = Expert(plan, kinematics, POLICY_HZ)
         self.info = SimpleNamespace(fps=POLICY_HZ)       # what the controller reads
         self.chunk_size = chunk_size
+        self.relative_joints = 0                 # absolute chunks
         self.tick = 0
 
     def reset(self, instruction: str | None = None, noise_seed: int | None = None) -> None:
@@ -133,7 +134,7 @@ class _CheckpointPolicy:
         runner.reset(scene.episode.instruction, noise_seed=scene.episode.seed)
         given = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
         config = ControllerConfig(fps=runner.info.fps,
-                                  relative_joints=getattr(runner, 'relative_joints', 0), **given)
+                                  relative_joints=runner.relative_joints, **given)
         self.controller = PolicyController(config, runner.infer, runner.rollback)
         self.controller.enabled = True
         self.duration = duration_s

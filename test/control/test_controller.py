@@ -174,7 +174,7 @@ def test_targets_at_the_urdf_limit_stay_inside_it():
     np.testing.assert_allclose(SafetyConfig().upper, limits.upper, rtol=0, atol=1e-12)
     np.testing.assert_allclose(SafetyConfig().lower, limits.lower, rtol=0, atol=1e-12)
     controller, model = make(max_start_deviation_rad=10.0)
-    elbow_to = np.concatenate([np.linspace(HOME[2], 3.3, 30)[:, None]])
+    elbow_to = np.linspace(HOME[2], 3.3, 30)[:, None]
     model.next = lambda chunk: np.concatenate([chunk[:, :2], elbow_to, chunk[:, 3:]], 1)
     result = controller.tick(inputs(0.0))
     # The smoother carried it past the clamped target (pi - LIMIT_MARGIN_RAD), not past pi.
