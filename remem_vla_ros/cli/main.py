@@ -150,9 +150,14 @@ def _gen_demos(args: argparse.Namespace) -> int:
         results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
                            log_dir=Path(args.out), progress=not args.no_progress)
     succeeded = sum(r['success'] for r in results)
+    # Only --mode ros records in real time, where a stall of the machine can leave a stale bag.
+    stale = [r['bag'] for r in results if r.get('recording_problems')]
+    for bag in stale:
+        print(f'remem-vla gen-demos: {bag} still has stale streams after its last '
+              f'recording; bag2dataset will cut it (see gen_demos.json)', file=sys.stderr)
     print(json.dumps({'task': args.task, 'episodes': len(results), 'expert_success': succeeded,
-                      'out': args.out}))
-    return 0 if succeeded == len(results) else 1
+                      'stale_bags': len(stale), 'out': args.out}))
+    return 0 if succeeded == len(results) and not stale else 1
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -415,7 +420,9 @@ def build_parser() -> argparse.ArgumentParser:
                     'arm through the UR controller topics, and record cameras (30 Hz), '
                     '/joint_states (125 Hz), gripper commands and the instruction into one MCAP '
                     'bag per episode, in real time. bag2dataset converts them with its default '
-                    'profile. Exit status 1 if the expert failed an episode. --mode fast '
+                    'profile; an episode whose bag has a stale stretch (a stall of this machine) is '
+                    'recorded again, up to 3 times. Exit status 1 if the expert failed an '
+                    'episode or a bag stayed stale. --mode fast '
                     'records the same topics and rates on a simulated clock in-process '
                     '(cameras as JPEG CompressedImage), about 10x faster than real time.')
     demos.add_argument('--task', required=True, choices=TASKS, help='memory task')

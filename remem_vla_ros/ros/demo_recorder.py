@@ -9,10 +9,17 @@ client does) and the gripper command when it changes, while recording the camera
 /joint_states (125 Hz), the gripper command and the instruction, with receive times, exactly
 what ``ros2 bag record`` would store. One bag per episode, converted by bag2dataset's default
 profile without options.
+
+The recording is in real time, so a stall of this machine shows in the bag as a stream older
+than the profile's max_age_s (seen once on a loaded CI runner: bag2dataset kept 139 of 194
+frames). Each bag is therefore indexed with that profile right after it is written,
+and an episode with a stale or dropped stretch is recorded again, up to RECORD_ATTEMPTS times;
+gen_demos.json says how many attempts each took and what was still stale.
 """
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -21,6 +28,8 @@ import numpy as np
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64MultiArray, String
 
+from remem_vla_ros.bag.episode import index_bag
+from remem_vla_ros.bag.profile import load_profile
 from remem_vla_ros.ros.sim_graph import SimGraph, STREAM_HZ
 from remem_vla_ros.sim.evaluation import TAIL_S
 from remem_vla_ros.sim.tasks import Expert, make_episode
@@ -30,6 +39,7 @@ RECORDED = {'/wrist_camera/color/image_raw': Image,
             '/third_person_camera/color/image_raw': Image,
             '/joint_states': JointState, '/gripper_controller/commands': Float64MultiArray,
             '/instruction': String}
+RECORD_ATTEMPTS = 3
 TYPE_NAMES = {Image: 'sensor_msgs/msg/Image', JointState: 'sensor_msgs/msg/JointState',
               Float64MultiArray: 'std_msgs/msg/Float64MultiArray', String: 'std_msgs/msg/String'}
 
@@ -93,12 +103,24 @@ class _Recorder:
         self.messages = []
 
 
+def recording_problems(bag: Path) -> list[str]:
+    """What bag2dataset's default profile would cut or drop in ``bag`` (empty: it converts whole)."""
+    problems = []
+    for report in index_bag(bag, load_profile(), None).reports:
+        if report.dropped:
+            problems.append(f'episode {report.episode} dropped: {report.dropped}')
+        elif report.stale:
+            problems.append(f'stale at {report.stale} s')
+    return problems
+
+
 def generate(task: str, episodes: int, out: Path, seed: int = 0,
              options: dict[str, Any] | None = None, log_dir: Path | None = None,
              progress: bool = True) -> list[dict[str, Any]]:
     """Record ``episodes`` expert demos into ``out``/episode_NNNN (one MCAP bag each).
 
-    :return: per episode: bag path, seed, success as sim_scene_node judged it, frames.
+    :return: per episode: bag path, seed, success as sim_scene_node judged it, frames, the
+        recording attempts and what bag2dataset would still cut (empty when it converts whole).
     """
     from tqdm import tqdm
 
@@ -115,21 +137,27 @@ def generate(task: str, episodes: int, out: Path, seed: int = 0,
         for e in tqdm(range(episodes), desc=f'gen-demos {task}', disable=not progress):
             episode_seed = seed + e
             episode = make_episode(task, episode_seed, **options)
-            expert = Expert(episode, kinematics, STREAM_HZ)
-            graph.start_episode(options, episode_seed)
-            recorder.active = True
-            instruction.publish(String(data=episode.instruction))
-            final = graph.stream_expert(expert, expert.duration + TAIL_S)
-            recorder.active = False
             bag = out / f'episode_{e:04d}'
-            frames = sum(1 for _, topic, _ in recorder.messages
-                         if topic == '/third_person_camera/color/image_raw')
-            recorder.write(bag)
-            (bag / 'instruction.txt').write_text(episode.instruction + '\n')
+            for attempt in range(1, RECORD_ATTEMPTS + 1):
+                expert = Expert(episode, kinematics, STREAM_HZ)
+                graph.start_episode(options, episode_seed)
+                recorder.active = True
+                instruction.publish(String(data=episode.instruction))
+                final = graph.stream_expert(expert, expert.duration + TAIL_S)
+                recorder.active = False
+                frames = sum(1 for _, topic, _ in recorder.messages
+                             if topic == '/third_person_camera/color/image_raw')
+                shutil.rmtree(bag, ignore_errors=True)
+                recorder.write(bag)
+                (bag / 'instruction.txt').write_text(episode.instruction + '\n')
+                problems = recording_problems(bag)
+                if not problems:
+                    break
             results.append({'bag': str(bag), 'seed': episode_seed,
                             'success': bool(final.get('success')),
                             'cause': final.get('cause', 'no task state'),
                             'camera_frames': frames, 'final_state': final,
-                            'duration_s': round(expert.duration + TAIL_S, 2)})
+                            'duration_s': round(expert.duration + TAIL_S, 2),
+                            'attempts': attempt, 'recording_problems': problems})
     (out / 'gen_demos.json').write_text(json.dumps(results, indent=2))
     return results
