@@ -100,7 +100,9 @@ PARAMETERS = (
                   min_value=1, max_value=256),
     ParameterSpec('ddim_steps', 0, 'DDIM steps per chunk; 0 = the checkpoint\'s',
                   min_value=0, max_value=1000),
-    ParameterSpec('seed', 0, 'seed of the DDIM noise', min_value=0, max_value=2**31 - 1),
+    ParameterSpec('seed', 0, 'seed of the DDIM noise, read at every ~/reset_episode (an '
+                  'evaluation gives each episode its own)', min_value=0,
+                  max_value=2**31 - 1, read_only=False),
     ParameterSpec('limits.max_velocity_rad_s', 1.0, 'joint velocity limit of the smoothing',
                   min_value=0.01, max_value=3.14),
     ParameterSpec('limits.max_acceleration_rad_s2', 5.0, 'joint acceleration limit',
@@ -449,7 +451,10 @@ class PolicyNode(Node):
             held = self.controller.hold(time.monotonic(), 'reset')
             if held.trajectory is not None:
                 self._publish(held.trajectory)
-            self.runner.reset(self.pending_instruction)
+            # The seed is read here, not at start: with one noise stream for every episode,
+            # scenes that differ only by their seed would replay the same rollout.
+            self.runner.reset(self.pending_instruction,
+                              noise_seed=self.get_parameter('seed').value)
             self.pending_instruction = None
             self.controller.reset()
             if self.values['persistence.enabled']:

@@ -100,9 +100,12 @@ class SimGraph:
             self.instruction = node.create_publisher(String, '/policy_node/instruction', 10)
             self.policy_reset = node.create_client(Trigger, '/policy_node/reset_episode')
             self.policy_enable = node.create_client(SetBool, '/policy_node/enable')
+            self.policy_set_parameters = node.create_client(SetParameters,
+                                                            '/policy_node/set_parameters')
             node.create_subscription(Float64MultiArray, '/policy_node/action_chunk',
                                      self._on_chunk, 10)
-            clients += [self.policy_reset, self.policy_enable]
+            clients += [self.policy_reset, self.policy_enable,
+                        self.policy_set_parameters]
         try:
             for client in clients:
                 wait_for_service(self.executor, client, START_TIMEOUT_S)
@@ -155,12 +158,18 @@ class SimGraph:
         self.states.clear()
         spin_until(self.executor, lambda: bool(self.states), 10, 'the task state after reset')
         if self.checkpoint and instruction is not None:
-            self._policy_episode(instruction)
+            self._policy_episode(instruction, seed)
         return self.states[-1]
 
-    def _policy_episode(self, instruction: str) -> None:
-        """Tell policy_node the instruction and start its episode; the reset's reply names
-        the instruction it took, so a message overtaken by the service call is sent again."""
+    def _policy_episode(self, instruction: str, seed: int) -> None:
+        """Tell policy_node the instruction and the episode's noise seed and start its episode;
+        the reset's reply names the instruction it took, so a message overtaken by the service
+        call is sent again."""
+        request = SetParameters.Request(parameters=[_parameter('seed', seed)])
+        result = call_service(self.executor, self.policy_set_parameters, request)
+        failed = [r.reason for r in result.results if not r.successful]
+        if failed:
+            raise RuntimeError(f'policy_node refused parameters: {failed}')
         for _ in range(20):
             self.instruction.publish(String(data=instruction))
             self.spin(0.05)

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 import torch
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
@@ -145,6 +147,29 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     rig.wait(lambda: len(rig.chunks) >= count + 3, 'chunks after the reset')
     assert any(np.allclose(c, first_chunk, atol=1e-6) for c in rig.chunks[count:count + 3])
     assert not np.allclose(rig.chunks[count - 1], first_chunk, atol=1e-6)
+    rig.wait(lambda: int(rig.policy('episode_step', 99)) < 5, 'the step restarting')
+
+    # The noise seed is read at every reset: another seed, another first chunk. A seed out of
+    # range is refused and changes nothing.
+    parameters = ros.node.create_client(SetParameters, '/policy_node/set_parameters')
+    wait_for_service(ros.executor, parameters)
+
+    def set_seed(value):
+        request = SetParameters.Request(parameters=[
+            Parameter('seed', Parameter.Type.INTEGER, value).to_parameter_msg()])
+        return call_service(ros.executor, parameters, request).results[0].successful
+
+    assert not set_seed(-1)
+    assert set_seed(7)
+    count = len(rig.chunks)
+    assert call_service(ros.executor, rig.reset, Trigger.Request()).success
+    rig.wait(lambda: len(rig.chunks) >= count + 3, 'chunks after the reset with seed 7')
+    assert not any(np.allclose(c, first_chunk, atol=1e-6) for c in rig.chunks[count:count + 3])
+    assert set_seed(0)
+    count = len(rig.chunks)
+    assert call_service(ros.executor, rig.reset, Trigger.Request()).success
+    rig.wait(lambda: len(rig.chunks) >= count + 3, 'chunks after the reset with seed 0')
+    assert any(np.allclose(c, first_chunk, atol=1e-6) for c in rig.chunks[count:count + 3])
     rig.wait(lambda: int(rig.policy('episode_step', 99)) < 5, 'the step restarting')
 
     # Stale cameras: hold, no forward (the step stops), nothing but one braking trajectory.
