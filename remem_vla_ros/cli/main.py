@@ -247,12 +247,18 @@ def _probe(args: argparse.Namespace) -> int:
     import json
 
     from remem_vla_ros.experiments.pad_probe import probe
+    from remem_vla_ros.experiments.readout_probe import readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
     try:
-        print(json.dumps(probe(args.checkpoint, args.seed, args.draws), indent=2))
-    except CheckpointError as error:
+        if args.decision_tick is None:
+            report = probe(args.checkpoint, args.seed, args.draws)
+        else:
+            report = readout_probe(args.checkpoint, args.decision_tick, args.per_pad,
+                                   args.seed, progress=not args.no_progress)
+    except (CheckpointError, ValueError) as error:
         print(f'remem-vla probe: {error}', file=sys.stderr)
         return 1
+    print(json.dumps(report, indent=2))
     return 0
 
 
@@ -545,10 +551,21 @@ def build_parser() -> argparse.ArgumentParser:
                     'features and the action head\'s condition; and joint 0 at the end of the '
                     'first chunk per pad (mean and spread over noise draws) beside the expert\'s. '
                     'between_pad_range_ratio 1 = the chunks separate the pads as the expert '
-                    'does; 0 = the policy ignores where the block is.')
+                    'does; 0 = the policy ignores where the block is. With --decision-tick T: '
+                    'feed the policy perturbed expert episodes (--per-pad of each start pad), '
+                    'teacher-forced, and print per stage (memory state, backbone rows, '
+                    'connector, action condition) how often a linear read-out fitted on the '
+                    'other episodes names the start pad at tick T (chance 1/3): where the '
+                    'accuracy drops, the pad is lost. T = 135 is the return\'s decision (the arm rests at the '
+                    'centre before it turns to the pad).')
     probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
+    probe.add_argument('--decision-tick', type=int, metavar='T',
+                       help='the read-out probe at policy tick T (10 Hz) instead')
+    probe.add_argument('--per-pad', type=int, default=10,
+                       help='read-out probe: episodes per start pad (10)')
+    probe.add_argument('--no-progress', action='store_true', help='no progress bars')
     probe.set_defaults(func=_probe)
 
     from remem_vla_ros.experiments.open_loop import ROWS
