@@ -563,8 +563,8 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
     probe.add_argument('--decision-tick', type=int, metavar='T',
                        help='the read-out probe at policy tick T (10 Hz) instead')
-    probe.add_argument('--per-pad', type=int, default=10,
-                       help='read-out probe: episodes per start pad (10)')
+    probe.add_argument('--per-pad', type=int, default=20,
+                       help='read-out probe: episodes per start pad (20)')
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')
     probe.set_defaults(func=_probe)
 

@@ -19,6 +19,7 @@ has to separate pads by more than the episode-to-episode variation.
 """
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -98,7 +99,7 @@ def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, i
     return np.stack(images), np.stack(states).astype(np.float32), instruction[0]
 
 
-def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 10, seed: int = 100_000,
+def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int = 100_000,
                   progress: bool = True) -> dict[str, Any]:
     """Per stage, the held-out accuracy of naming the start pad at ``tick``."""
     import torch
@@ -114,7 +115,10 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 10, seed: int
     policy, info = load_checkpoint(checkpoint)
     config = policy.config
     kinematics = UR5Kinematics()
-    episodes = [(seed + i, pad) for i in range(per_pad) for pad in PADS]
+    # Every episode has its own seed, so its own perturbations: episodes of one fold (one
+    # per pad) sharing their draws would let the read-out compare pads at equal perturbation.
+    episodes = [(seed + len(PADS) * i + k, pad) for i in range(per_pad)
+                for k, pad in enumerate(PADS)]
     images, states, instructions = [], [], []
     for episode_seed, pad in tqdm(episodes, desc='expert episodes', disable=not progress):
         i, s, text = _teacher_frames(episode_seed, pad, tick, Perturbation(), kinematics,
@@ -145,6 +149,9 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 10, seed: int
     accuracy = {name: (round(held_out_accuracy(x.flatten(1).numpy(), labels), 3)
                        if x.numel() else None) for name, x in stages.items()}
     return {'checkpoint': str(checkpoint), 'tick': tick, 'time_s': round(tick / info.fps, 2),
-            'episodes': len(episodes), 'seeds': [seed, seed + per_pad - 1],
-            'chance': round(1 / len(PADS), 3), 'ridge': RIDGE,
+            'episodes': len(episodes), 'seeds': [seed, seed + len(episodes) - 1],
+            'chance': round(1 / len(PADS), 3),
+            # A blind stage's accuracy scatters about chance by this (binomial) much.
+            'chance_standard_error': round(math.sqrt(2 / 9 / len(episodes)), 3),
+            'ridge': RIDGE,
             'pad_held_out_accuracy': accuracy}
