@@ -75,28 +75,43 @@ def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, i
     from remem_vla_ros.control.gripper import Hysteresis
     from remem_vla_ros.model.heads import resize
     from remem_vla_ros.sim.evaluation import POLICY_HZ, run_episode
-    from remem_vla_ros.sim.perturbation import Perturbations
+    from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbations
+    from remem_vla_ros.sim.tasks import make_episode
+    from remem_vla_ros.sim.trajectory_controller import TrajectoryRejected
 
-    images, states, instruction = [], [], []
     defaults = GripperSource()
-    gripper = Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
 
-    def observer(t: float, state, scene) -> None:
-        closed = gripper(float(state.positions[6]))
-        if len(states) <= ticks and t + 1e-9 >= len(states) / POLICY_HZ:
-            frames = scene.frames()
-            views = torch.from_numpy(np.stack([frames[c] for c in camera_names]))
-            images.append(resize(views[None], image_size)[0].numpy())
-            states.append(np.append(state.positions[:6], closed))
-            instruction[:] = [scene.episode.instruction]
+    def play(attempt: int):
+        images, states = [], []
+        gripper = Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
 
-    outcome = run_episode('spatial', seed, 'expert', {'start_pad': pad}, kinematics=kinematics,
-                          observer=observer, perturbations=Perturbations(
-                              perturbation, np.random.default_rng([seed, 0, 2])))
+        def observer(t: float, state, scene) -> None:
+            closed = gripper(float(state.positions[6]))
+            if len(states) <= ticks and t + 1e-9 >= len(states) / POLICY_HZ:
+                frames = scene.frames()
+                views = torch.from_numpy(np.stack([frames[c] for c in camera_names]))
+                images.append(resize(views[None], image_size)[0].numpy())
+                states.append(np.append(state.positions[:6], closed))
+
+        outcome = run_episode('spatial', seed, 'expert', {'start_pad': pad},
+                              kinematics=kinematics, observer=observer,
+                              perturbations=Perturbations(perturbation, np.random.default_rng(
+                                  [seed, attempt, 2])))
+        return images, states, outcome
+
+    # Perturbations too fast for the arm are redrawn, as gen-demos --mode fast does.
+    for attempt in range(ATTEMPTS):
+        try:
+            images, states, outcome = play(attempt)
+            break
+        except TrajectoryRejected:
+            if attempt == ATTEMPTS - 1:
+                raise
     if len(states) <= ticks:
         raise ValueError(f'decision tick {ticks} is past the episode ({len(states)} ticks, '
                          f'{outcome.duration_s:.1f} s)')
-    return np.stack(images), np.stack(states).astype(np.float32), instruction[0]
+    instruction = make_episode('spatial', seed, start_pad=pad).instruction
+    return np.stack(images), np.stack(states).astype(np.float32), instruction
 
 
 def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int = 100_000,
