@@ -426,9 +426,9 @@ def build_parser() -> argparse.ArgumentParser:
                     'arm through the UR controller topics, and record cameras (30 Hz), '
                     '/joint_states (125 Hz), gripper commands and the instruction into one MCAP '
                     'bag per episode, in real time. bag2dataset converts them with its default '
-                    'profile; an episode whose bag has a stale stretch (a stall of this machine) is '
-                    'recorded again, up to 3 times. Exit status 1 if the expert failed an '
-                    'episode or a bag stayed stale. --mode fast '
+                    'profile; an episode whose bag has a stale stretch (a stall of this '
+                    'machine) is recorded again, up to 3 times. Exit status 1 if the expert '
+                    'failed an episode or a bag stayed stale. --mode fast '
                     'records the same topics and rates on a simulated clock in-process '
                     '(cameras as JPEG CompressedImage), about 10x faster than real time.')
     demos.add_argument('--task', required=True, choices=TASKS, help='memory task')
@@ -556,8 +556,8 @@ def build_parser() -> argparse.ArgumentParser:
                     'teacher-forced, and print per stage (memory state, backbone rows, '
                     'connector, action condition) how often a linear read-out fitted on the '
                     'other episodes names the start pad at tick T (chance 1/3): where the '
-                    'accuracy drops, the pad is lost. T = 135 is the return\'s decision (the arm rests at the '
-                    'centre before it turns to the pad).')
+                    'accuracy drops, the pad is lost. T = 135 is the return\'s decision (the '
+                    'arm rests at the centre before it turns to the pad).')
     probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')

@@ -104,7 +104,8 @@ class _Recorder:
 
 
 def recording_problems(bag: Path) -> list[str]:
-    """What bag2dataset's default profile would cut or drop in ``bag`` (empty: it converts whole)."""
+    """What bag2dataset's default profile would cut or drop in ``bag`` (empty: it converts
+    whole)."""
     problems = []
     for report in index_bag(bag, load_profile(), None).reports:
         if report.dropped:

@@ -27,7 +27,8 @@ def test_recording_problems_names_a_stale_stretch(tmp_path):
 def test_help_gives_the_number_of_recordings(capsys):
     with pytest.raises(SystemExit):
         main(['gen-demos', '--help'])
-    assert f'up to {demo_recorder.RECORD_ATTEMPTS} times' in ' '.join(capsys.readouterr().out.split())
+    help_text = ' '.join(capsys.readouterr().out.split())
+    assert f'up to {demo_recorder.RECORD_ATTEMPTS} times' in help_text
 
 
 def test_a_bag_left_stale_fails_the_run_and_says_which(tmp_path, capsys, monkeypatch):
