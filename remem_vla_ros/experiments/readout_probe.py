@@ -12,10 +12,14 @@ tick T it asks, per stage of the model, whether a linear read-out names the star
     queries (the connector's input) -> connector action features -> the action head's condition
 
 Decodable means ridge regression on the stage's features, fitted on the other episodes, names
-the pad of an episode held out (``held_out_accuracy``). Chance is 1/3. Where
-the accuracy drops from one stage to the next, the pad is lost there. The perturbations
-(sim/perturbation.py, as in the perturbed demos) make episodes of one pad differ, so a stage
-has to separate pads by more than the episode-to-episode variation.
+the pad of an episode held out (``held_out_accuracy``). Chance is 1/3. Where the accuracy drops
+from one stage to the next, the pad is lost there. The perturbations (sim/perturbation.py, as
+in the perturbed demos) make episodes of one pad differ, so a stage has to separate pads by
+more than the episode-to-episode variation.
+
+Last, the chunk itself: joint 0 at its end, per episode, for the same few noise seeds in every
+episode, and the share of its variance that is within episodes (``noise_share``). Near 1, the
+head picks its mode by the noise and ignores the episode.
 """
 from __future__ import annotations
 
@@ -26,6 +30,7 @@ import numpy as np
 
 PADS = ('left', 'middle', 'right')
 RIDGE = 10.0          # the ridge penalty on standardised features (a few features per episode)
+NOISE_DRAWS = 4       # DDIM noise seeds per episode for the chunk at the decision tick
 
 
 def held_out_accuracy(features: np.ndarray, labels: np.ndarray, ridge: float = RIDGE
@@ -63,6 +68,16 @@ def held_out_accuracy(features: np.ndarray, labels: np.ndarray, ridge: float = R
         weights = a.T @ np.linalg.solve(a @ a.T + ridge * np.eye(len(a)), targets[keep] - prior)
         right += int((np.argmax(held @ weights + prior, axis=1) == labels[~keep]).sum())
     return right / len(labels)
+
+
+def noise_share(ends: np.ndarray) -> float:
+    """(N episodes, D noise draws) -> the share of the variance that is within episodes.
+
+    Each draw uses the same noise seed in every episode. 1: the chunk depends on the noise only
+    (the head ignores what differs between the episodes); 0: on the episode only."""
+    ends = np.asarray(ends, dtype=np.float64)
+    total = ends.var()
+    return float(ends.var(axis=1).mean() / total) if total > 0 else 0.0
 
 
 def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, image_size: int,
@@ -163,10 +178,20 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int
         'action_condition': trace['condition']}
     accuracy = {name: (round(held_out_accuracy(x.flatten(1).numpy(), labels), 3)
                        if x.numel() else None) for name, x in stages.items()}
+    # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
+    ends = np.array([[float(policy.decode_chunk(
+        trace['condition'][i:i + 1], states[i:i + 1, tick],
+        torch.Generator().manual_seed(d))[0, -1, 0]) for d in range(NOISE_DRAWS)]
+        for i in range(len(episodes))])
     return {'checkpoint': str(checkpoint), 'tick': tick, 'time_s': round(tick / info.fps, 2),
             'episodes': len(episodes), 'seeds': [seed, seed + len(episodes) - 1],
             'chance': round(1 / len(PADS), 3),
             # A blind stage's accuracy scatters about chance by this (binomial) much.
             'chance_standard_error': round(math.sqrt(2 / 9 / len(episodes)), 3),
             'ridge': RIDGE,
-            'pad_held_out_accuracy': accuracy}
+            'pad_held_out_accuracy': accuracy,
+            'chunk_end_joint0': {
+                'noise_draws': NOISE_DRAWS,
+                'noise_share_of_variance': round(noise_share(ends), 3),
+                'mean_per_pad': {pad: round(float(ends[labels == k].mean()), 3)
+                                 for k, pad in enumerate(PADS)}}}

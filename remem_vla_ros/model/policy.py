@@ -209,13 +209,21 @@ class ReMemVLA(nn.Module):
         (f_action, f_hindsight, _, _), new_memory = self._tick(
             images, observation['instructions'], memory)
         cond = self.action_head.condition(f_action, self._state(observation, images.shape[0]))
-        chunk = self._shift_joints(self.action_normalizer.unnormalize(
-            self.action_head.sample(cond, generator, steps)), observation.get('state'), +1)
+        chunk = self.decode_chunk(cond, observation.get('state'), generator, steps)
         extras: dict[str, torch.Tensor] = {}
         if return_pop and self.image_head is not None:
             pop = self.image_head(f_hindsight)
             extras['pop'] = ((pop.clamp(-1, 1) + 1) * 127.5).round().to(torch.uint8)
         return chunk, new_memory, extras
+
+    @torch.no_grad()
+    def decode_chunk(self, condition: torch.Tensor, state: torch.Tensor | None,
+                     generator: torch.Generator | None = None, steps: int | None = None
+                     ) -> torch.Tensor:
+        """The action head's condition (B, M, W) -> a chunk (B, K, A) in robot units, by DDIM
+        (``state`` (B, S) re-bases a relative action frame; None for an absolute one)."""
+        return self._shift_joints(self.action_normalizer.unnormalize(
+            self.action_head.sample(condition, generator, steps)), state, +1)
 
     @torch.no_grad()
     def memory_norms(self, observation: dict[str, Any]) -> dict[str, float]:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.experiments.readout_probe import held_out_accuracy
+from remem_vla_ros.experiments.readout_probe import held_out_accuracy, noise_share
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -38,6 +38,9 @@ def test_at_the_first_tick_only_what_sees_the_image_names_the_pad(tmp_path, caps
     # from the other pads' in the block: every stage that sees the image separates them.
     for stage in ('backbone_action_rows', 'connector_action_features', 'action_condition'):
         assert accuracy[stage] == 1.0, stage
+    chunk = report['chunk_end_joint0']
+    assert chunk['noise_draws'] == 4 and 0.0 <= chunk['noise_share_of_variance'] <= 1.0
+    assert set(chunk['mean_per_pad']) == {'left', 'middle', 'right'}
 
 
 def test_a_tick_past_the_episode_is_a_clear_error(tmp_path, capsys):
@@ -48,3 +51,13 @@ def test_a_tick_past_the_episode_is_a_clear_error(tmp_path, capsys):
     assert main(['probe', '--checkpoint', str(checkpoint), '--decision-tick', '5',
                  '--per-pad', '1', '--no-progress']) == 1
     assert 'at least 2 episodes per pad' in capsys.readouterr().err
+
+
+def test_the_noise_share_tells_a_noise_driven_chunk_from_an_episode_driven_one():
+    rng = np.random.default_rng(0)
+    by_episode = np.repeat(rng.normal(size=(30, 1)), 4, axis=1)      # the same for every draw
+    by_noise = np.repeat(rng.normal(size=(1, 4)), 30, axis=0)        # the same in every episode
+    assert noise_share(by_episode) == 0.0
+    assert abs(noise_share(by_noise) - 1.0) < 1e-12
+    assert 0.3 < noise_share(by_episode + by_noise) < 0.7
+    assert noise_share(np.zeros((3, 4))) == 0.0
