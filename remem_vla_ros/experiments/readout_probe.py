@@ -86,19 +86,15 @@ def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, i
     (T, V, S, S, 3) at the policy's size, states (T, 7) as bag2dataset writes them."""
     import torch
 
-    from remem_vla_ros.bag.profile import GripperSource
-    from remem_vla_ros.control.gripper import Hysteresis
     from remem_vla_ros.model.heads import resize
-    from remem_vla_ros.sim.evaluation import POLICY_HZ, run_episode
+    from remem_vla_ros.sim.evaluation import gripper_reading, POLICY_HZ, run_episode
     from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbations
     from remem_vla_ros.sim.tasks import make_episode
     from remem_vla_ros.sim.trajectory_controller import TrajectoryRejected
 
-    defaults = GripperSource()
-
     def play(attempt: int):
         images, states = [], []
-        gripper = Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
+        gripper = gripper_reading()
 
         def observer(t: float, state, scene) -> None:
             closed = gripper(float(state.positions[6]))

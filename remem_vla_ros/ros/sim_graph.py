@@ -137,19 +137,21 @@ class SimGraph:
     def spin(self, seconds: float = 0.005) -> None:
         self.executor.spin_once(timeout_sec=seconds)
 
+    def _set_parameters(self, client, node_name: str, parameters: list[ParameterMsg]) -> None:
+        result = call_service(self.executor, client, SetParameters.Request(parameters=parameters))
+        failed = [r.reason for r in result.results if not r.successful]
+        if failed:
+            raise RuntimeError(f'{node_name} refused parameters: {failed}')
+
     def start_episode(self, options: dict[str, Any], seed: int = 0,
                       instruction: str | None = None) -> dict[str, Any]:
         """Arm home, gripper open, a new scene episode (and a new policy episode told
         ``instruction``); :return: the scene's first task state."""
         if self.checkpoint:
             self._enable(False)
-        request = SetParameters.Request(parameters=[
+        self._set_parameters(self.scene_parameters, 'sim_scene_node', [
             _parameter('task', self.task), _parameter('seed', seed),
             _parameter('task_options', [f'{k}={v}' for k, v in options.items()] or [''])])
-        result = call_service(self.executor, self.scene_parameters, request)
-        failed = [r.reason for r in result.results if not r.successful]
-        if failed:
-            raise RuntimeError(f'sim_scene_node refused parameters: {failed}')
         call_service(self.executor, self.arm_reset, Trigger.Request())
         self.gripper.publish(Float64MultiArray(data=[0.0]))
         response = call_service(self.executor, self.scene_reset, Trigger.Request())
@@ -165,11 +167,8 @@ class SimGraph:
         """Tell policy_node the instruction and the episode's noise seed and start its episode;
         the reset's reply names the instruction it took, so a message overtaken by the service
         call is sent again."""
-        request = SetParameters.Request(parameters=[_parameter('seed', seed)])
-        result = call_service(self.executor, self.policy_set_parameters, request)
-        failed = [r.reason for r in result.results if not r.successful]
-        if failed:
-            raise RuntimeError(f'policy_node refused parameters: {failed}')
+        self._set_parameters(self.policy_set_parameters, 'policy_node',
+                             [_parameter('seed', seed)])
         for _ in range(20):
             self.instruction.publish(String(data=instruction))
             self.spin(0.05)

@@ -120,6 +120,13 @@ class _ExpertChunks:
         self.tick -= 1
 
 
+def gripper_reading() -> Hysteresis:
+    """The finger joint -> the state's binary gripper, read as bag2dataset's default profile
+    reads it (what the policies were trained on)."""
+    defaults = GripperSource()
+    return Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
+
+
 class _CheckpointPolicy:
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
 
@@ -139,8 +146,7 @@ class _CheckpointPolicy:
         self.controller.enabled = True
         self.duration = duration_s
         self.on_tick = on_tick
-        defaults = GripperSource()            # read the finger joint as bag2dataset does
-        self.gripper_state = Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
+        self.gripper_state = gripper_reading()
 
     def act(self, t: float, arm: MockArm, state) -> None:
         from remem_vla_ros.control.controller import TickInputs
