@@ -10,6 +10,7 @@ warmup_steps: 50
 weight_decay: 0.01
 grad_clip: 1.0
 keyframe_weight: 1.0       # action-loss weight of departure keyframes (1: uniform, the paper)
+stagger_slots: true        # slot i first walks i/B of an episode, so slot phases spread (README)
 seed: 0
 device: auto
 prefetch_workers: 2

@@ -21,6 +21,15 @@ ignore the scene there (BENCHMARKS.md, the memory ablation). Start slots show th
 often as needed, with exact memory: they walk them in order from a reset, as any slot does.
 Their rows come after the stream's in every batch.
 
+Staggered phases (``stagger``, on by default; not in the paper). Every slot starts at step 0, so
+over episodes of one length (the simulated demos: all 193 frames) the slots would walk in
+lockstep forever: every batch holds B copies of one phase of the task, and a phase a few frames
+long (the spatial return's decision) is trained on in a burst once per episode length and then
+overwritten by ~190 steps of the other phases. Slot i therefore first walks a lead-in: the first
+``i * L / B`` frames of a drawn episode (L the mean episode length), from a reset and in order
+like any walk, then its queue. The slots' phases stay spread over the episode after that; with
+episodes of many lengths they spread on their own, and the lead-in changes little.
+
 Frames are decoded ahead by a thread pool (OpenCV releases the GIL): while the model trains on
 step n, the next ``prefetch_frames`` frames of every slot are being decoded.
 """
@@ -58,6 +67,7 @@ class StreamConfig:
     keyframe_weight: float = 1.0     # action-loss weight of departure keyframes (1: uniform)
     start_slots: int = 0             # extra slots that walk only episodes' first frames
     start_frames: int = 10           # how many first frames a start slot walks
+    stagger: bool = True             # slot i first walks a lead-in of i * L / B frames
 
 
 @dataclass
@@ -70,6 +80,7 @@ class _Slot:
     pending: dict[int, Future] | None = None
     pop_first: Future | None = None
     weights: np.ndarray | None = None     # (T,) action-loss weight per frame
+    lead_in: int = 0             # frames of the lead-in still to walk before the queue
 
 
 class SlotStreamer:
@@ -89,7 +100,7 @@ class SlotStreamer:
         self.pass_index = 0
         self.position = 0
         self.queue = self._queue(0)
-        self.slots = [_Slot() for _ in range(config.slots)] + \
+        self.slots = [_Slot(lead_in=self._lead_in(i)) for i in range(config.slots)] + \
             [_Slot(start=True) for _ in range(config.start_slots)]
         self.pool = ThreadPoolExecutor(max_workers=config.prefetch_workers,
                                        thread_name_prefix='slot-decode')
@@ -97,6 +108,13 @@ class SlotStreamer:
         self.start_draws = 0                         # episodes drawn for the start slots
         # Start slots: episode -> its first frames and its loss weights (they come back often).
         self.prefixes: dict[int, tuple[EpisodeData, np.ndarray]] = {}
+
+    def _lead_in(self, slot: int) -> int:
+        """Slot ``slot``'s lead-in length: its share of the mean episode length."""
+        if not self.config.stagger:
+            return 0
+        mean = np.mean([self.dataset.episode_length(e) for e in self.episodes])
+        return int(slot * mean / self.config.slots)
 
     def _queue(self, pass_index: int) -> list[int]:
         """This rank's share of pass ``pass_index``: the same shuffle on every rank, dealt
@@ -143,11 +161,22 @@ class SlotStreamer:
         self.start_draws += 1
         return pool[int(rng.integers(len(pool)))]
 
-    def _load(self, slot: _Slot, episode: int, frame: int) -> None:
+    def _draw_lead_in_episode(self, slot: int) -> int:
+        """The episode a slot's lead-in walks: drawn from this rank's share, seeded by the
+        slot, outside the pass (the pass still gives every episode once)."""
+        pool = sorted(set(self.queue))
+        rng = np.random.default_rng([self.config.seed, self.config.rank, 7919, slot])
+        return pool[int(rng.integers(len(pool)))]
+
+    def _load(self, slot: _Slot, episode: int, frame: int, end: int | None = None) -> None:
+        """:param end: the frame to leave the episode at (None: its end; a start slot's
+            ``start_frames``)."""
         slot.episode, slot.frame = episode, frame
         slot.data, slot.weights = self._read(slot, episode)
         slot.end = slot.data.length if not slot.start else \
             min(slot.data.length, self.config.start_frames)
+        if end is not None:
+            slot.end = min(slot.end, end)
         slot.pending = {}
         camera = self.config.pop_camera
         if camera is not None and self.config.pop_target == 'first':
@@ -180,10 +209,14 @@ class SlotStreamer:
         """
         started = time.perf_counter()
         K = self.config.chunk_size
-        for slot in self.slots:
+        for i, slot in enumerate(self.slots):
             if slot.data is None or slot.frame >= slot.end:
-                self._load(slot, self._draw_start_episode() if slot.start
-                           else self._next_episode(), 0)
+                if slot.lead_in:
+                    self._load(slot, self._draw_lead_in_episode(i), 0, end=slot.lead_in)
+                    slot.lead_in = 0
+                else:
+                    self._load(slot, self._draw_start_episode() if slot.start
+                               else self._next_episode(), 0)
             self._ensure_ahead(slot)
         images, actions, masks, states, pops = [], [], [], [], []
         for slot in self.slots:
@@ -215,7 +248,7 @@ class SlotStreamer:
     def state_dict(self) -> dict[str, Any]:
         """Where every slot is (after the last batch served) and where the queue stands."""
         return {'pass_index': self.pass_index, 'position': self.position,
-                'slots': [[s.episode, s.frame] for s in self.slots],
+                'slots': [[s.episode, s.frame, s.end, s.lead_in] for s in self.slots],
                 'start_draws': self.start_draws}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -226,11 +259,14 @@ class SlotStreamer:
         self.position = state['position']
         self.start_draws = state.get('start_draws', 0)
         self.queue = self._queue(self.pass_index)
-        for slot, (episode, frame) in zip(self.slots, state['slots']):
+        for slot, saved in zip(self.slots, state['slots']):
+            # [episode, frame] from before staggered lead-ins: a whole episode, no lead-in.
+            episode, frame, end, lead_in = (*saved, None, 0) if len(saved) == 2 else saved
+            slot.lead_in = lead_in
             if episode < 0:
                 slot.data = None
                 continue
-            self._load(slot, episode, frame)
+            self._load(slot, episode, frame, end=end)
 
     @property
     def rows(self) -> int:

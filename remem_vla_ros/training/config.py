@@ -39,6 +39,7 @@ class TrainConfig:
     keyframe_weight: float = 1.0         # action-loss weight of departure keyframes (1: uniform)
     start_slots: int = 0                 # extra slots walking only episodes' first frames
     start_frames: int = 10               # first frames a start slot walks (1 s at 10 Hz)
+    stagger_slots: bool = True           # slot i first walks i/B of an episode: phases spread
     seed: int = 0
     device: str = 'auto'                 # auto: cuda if available, else cpu
     prefetch_workers: int = 2            # threads decoding frames ahead

@@ -153,7 +153,7 @@ class Trainer:
                 prefetch_workers=config.prefetch_workers,
                 prefetch_frames=config.prefetch_frames,
                 keyframe_weight=config.keyframe_weight, start_slots=config.start_slots,
-                start_frames=config.start_frames))
+                start_frames=config.start_frames, stagger=config.stagger_slots))
         except StreamError as error:
             raise TrainError(str(error)) from None
         # The same weights on every rank: seed before building.

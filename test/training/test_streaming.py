@@ -23,7 +23,7 @@ def stream(dataset, slots=3, **kw):
 
 
 def test_slots_change_episode_only_at_a_boundary_and_every_episode_comes_once(dataset):
-    s = stream(dataset)
+    s = stream(dataset, stagger=False)
     starts, previous = [], [None] * 3
     for _ in range(sum(LENGTHS) // 3 + 6):
         batch = s.next_batch()
@@ -60,9 +60,10 @@ def test_ranks_get_disjoint_episodes(dataset):
     assert not set(queues[0]) & set(queues[1]) and len(queues[0]) == len(queues[1]) == 3
 
 
-def test_state_round_trip_continues_identically(dataset):
+@pytest.mark.parametrize('steps', [2, 9])   # during the staggered lead-ins, and after
+def test_state_round_trip_continues_identically(dataset, steps):
     a = stream(dataset)
-    for _ in range(9):
+    for _ in range(steps):
         a.next_batch()
     saved = a.state_dict()
     b = stream(dataset)
@@ -122,3 +123,30 @@ def test_start_slots_walk_only_first_frames_and_resume_draws_the_same(dataset):
         assert np.array_equal(x['images'], y['images'])
     a.close()
     b.close()
+
+
+def test_staggered_slots_walk_a_lead_in_then_their_queue_out_of_phase(tmp_path):
+    """Over episodes of one length, slot i is i/B of an episode ahead of slot 0, for good."""
+    equal = LeRobotDataset(write_dataset(tmp_path / 'ds', (12,) * 6))
+    s = SlotStreamer(equal, list(range(6)), StreamConfig(slots=3, chunk_size=4))
+    batches = [s.next_batch() for _ in range(40)]
+    frames = np.array([b['frame'] for b in batches])                   # (steps, slots)
+    episodes = np.array([b['episode'] for b in batches])
+    # Lead-ins of 0, 4 and 8 frames: each an in-order walk from a reset, then frame 0 again.
+    for slot, lead in enumerate((0, 4, 8)):
+        walk = list(range(lead)) + list(range(12)) * 4
+        assert frames[:, slot].tolist() == walk[:40]
+        starts = [t for t in range(40) if batches[t]['reset'][slot]]
+        assert starts == [t for t, f in enumerate(walk[:40]) if f == 0]
+    # From step 8 on the phases differ by 4 frames, slot to slot, at every step.
+    assert all(len(set((frames[t] + np.array([0, 4, 8])) % 12)) == 1 for t in range(8, 40))
+    # After the lead-ins the queue still gives every episode once per pass: the first six
+    # episodes started there, in step order, are the six episodes.
+    queued = sorted((t, slot) for slot, lead in enumerate((0, 4, 8))
+                    for t in range(lead, 40) if frames[t, slot] == 0)
+    assert sorted(int(episodes[t, slot]) for t, slot in queued[:6]) == list(range(6))
+    s.close()
+    lockstep = SlotStreamer(equal, list(range(6)), StreamConfig(slots=3, chunk_size=4,
+                                                                stagger=False))
+    assert all(len(set(lockstep.next_batch()['frame'])) == 1 for _ in range(30))
+    lockstep.close()
