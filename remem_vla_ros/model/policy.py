@@ -125,12 +125,27 @@ class ReMemVLA(nn.Module):
         if memory.batch_size != images.shape[0]:
             raise ValueError(f'memory holds {memory.batch_size} samples, the batch has '
                              f'{images.shape[0]}')
-        images = resize(images, c.image_size)
-        fed, queries = self._queries(memory)
-        hidden = self.backbone(images, instructions, queries)                      # (B, N, D)
-        _, _, out_frame, out_chunk = hidden.split(self.group_sizes, dim=1)
-        new_memory = self.memory.advance(memory, fed, (out_frame, out_chunk))
+        hidden, new_memory = self._backbone_step(images, instructions, memory)
         return self.connector(hidden), new_memory
+
+    def _backbone_step(self, images: torch.Tensor, instructions: list[str],
+                       memory: MemoryState) -> tuple[torch.Tensor, MemoryState]:
+        """The backbone's rows at every query position (B, N, D), and the memory after them."""
+        fed, queries = self._queries(memory)
+        hidden = self.backbone(resize(images, self.config.image_size), instructions, queries)
+        _, _, out_frame, out_chunk = hidden.split(self.group_sizes, dim=1)
+        return hidden, self.memory.advance(memory, fed, (out_frame, out_chunk))
+
+    @torch.no_grad()
+    def advance_memory(self, images: torch.Tensor, instructions: list[str],
+                       memory: MemoryState) -> MemoryState:
+        """The memory after one tick on these frames, as compute_loss and sample_actions
+        advance it, without the connector and heads: a walk that only carries memory forward
+        (replayed slot streaming, training/replay.py)."""
+        if memory.batch_size != images.shape[0]:
+            raise ValueError(f'memory holds {memory.batch_size} samples, the batch has '
+                             f'{images.shape[0]}')
+        return self._backbone_step(images, instructions, memory)[1]
 
     def _state(self, data: dict[str, Any], B: int) -> torch.Tensor | None:
         """The normalised state for the action head's condition (None if it takes none);

@@ -40,6 +40,8 @@ class TrainConfig:
     start_slots: int = 0                 # extra slots walking only episodes' first frames
     start_frames: int = 10               # first frames a start slot walks (1 s at 10 Hz)
     stagger_slots: bool = True           # slot i first walks i/B of an episode: phases spread
+    replay_frames: int = 0               # >0: the loss draws frames from a ring of the last N
+                                         # walked (training/replay.py); 0: the walked frames
     seed: int = 0
     device: str = 'auto'                 # auto: cuda if available, else cpu
     prefetch_workers: int = 2            # threads decoding frames ahead
@@ -63,6 +65,8 @@ class TrainConfig:
         check(0 < self.lr_min <= self.lr, f'need 0 < lr_min <= lr, got {self.lr_min}, {self.lr}')
         check(self.keyframe_weight >= 1,
               f'keyframe_weight must be >= 1 (1: uniform), got {self.keyframe_weight}')
+        check(self.replay_frames >= 0,
+              f'replay_frames must be >= 0 (0: off), got {self.replay_frames}')
         check(self.start_slots >= 0 and self.start_frames >= 1,
               f'need start_slots >= 0 and start_frames >= 1, got {self.start_slots}, '
               f'{self.start_frames}')

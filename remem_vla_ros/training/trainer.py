@@ -28,9 +28,11 @@ from remem_vla_ros.data.lerobot import DatasetError
 from remem_vla_ros.data.streaming import SlotStreamer, StreamConfig, StreamError
 from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
 from remem_vla_ros.model.normalization import STILL_HALF_RANGE
+from remem_vla_ros.model.heads import resize
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.training import distributed
 from remem_vla_ros.training.config import TrainConfig
+from remem_vla_ros.training.replay import ReplayBuffer
 from remem_vla_ros.training.schedule import lr_factor
 from remem_vla_ros.training.state import load_training_state, save_training_state
 
@@ -183,6 +185,11 @@ class Trainer:
                 self.loss_module, device_ids=[self.device] if self.device.type == 'cuda'
                 else None, find_unused_parameters=True)
         self.memory = self.policy.initial_memory(self.stream.rows)
+        if config.replay_frames and config.replay_frames < self.stream.rows:
+            raise TrainError(f'replay_frames={config.replay_frames} is fewer than the '
+                             f'{self.stream.rows} frames walked per step')
+        self.replay = ReplayBuffer(config.replay_frames, seed=config.seed * 1000 +
+                                   self.world.rank) if config.replay_frames else None
         self.step = 0
         self.joint_names = tuple((self.dataset.state_names or [])[:6]) or None
         # Per-rank RNG streams (DDPM noise and timesteps differ across ranks, as they should).
@@ -238,6 +245,9 @@ class Trainer:
         self.stream.load_state_dict(state['stream'])
         torch.set_rng_state(state['rng'])
         log.info('resumed from %s at step %d', directory, self.step)
+        if self.replay is not None:
+            log.info('replay_frames: the replay ring starts empty again (not saved), so this '
+                     'resumed run is not bit-identical to an uninterrupted one')
 
     def _info(self) -> CheckpointInfo:
         joints = self.joint_names or CheckpointInfo(self.policy_config).joint_names
@@ -307,7 +317,16 @@ class Trainer:
         self.memory = self.policy.reset_memory(self.memory, reset)
         tensors = _to_torch(batch, self.policy_config.camera_names, self.dataset.camera_names,
                             self.device)
-        losses, self.memory = self.loss_module(tensors, self.memory)
+        if self.replay is not None:
+            # The walk carries the memory on; the loss reads frames drawn from the ring.
+            tensors = self._shrink(tensors)
+            fed = self.memory
+            self.memory = self.policy.advance_memory(tensors['images'],
+                                                     tensors['instructions'], fed)
+            self.replay.add(tensors, fed)
+            losses, _ = self.loss_module(*self.replay.sample(self.stream.rows))
+        else:
+            losses, self.memory = self.loss_module(tensors, self.memory)
         self.optimizer.zero_grad(set_to_none=True)
         losses['loss'].backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(self.params, self.config.grad_clip)
@@ -323,6 +342,14 @@ class Trainer:
                 'lr': self.scheduler.get_last_lr()[0], 'data_wait_s': wait,
                 'compute_s': compute,
                 'frames_per_s': self.config.batch_size / max(wait + compute, 1e-9)}
+
+    def _shrink(self, tensors: dict[str, Any]) -> dict[str, Any]:
+        """Images and POP targets at the sizes the model reads them (what the ring keeps)."""
+        c = self.policy_config
+        tensors['images'] = resize(tensors['images'], c.image_size)
+        if 'pop_target' in tensors:
+            tensors['pop_target'] = resize(tensors['pop_target'], c.image_head.image_size)
+        return tensors
 
     def fit(self) -> Path:
         """Train to ``steps``; checkpoint, validate and log on the way. :return: ``out``."""

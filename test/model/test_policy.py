@@ -57,14 +57,17 @@ def test_no_gradient_crosses_a_tick():
     assert policy.memory.chunk_base.grad.abs().sum() > 0
 
 
-def stream_memory(policy, episode, train: bool):
-    """Feed an episode tick by tick; return the queries fed at every tick."""
+def stream_memory(policy, episode, train: bool, walk: bool = False):
+    """Feed an episode tick by tick; return the queries fed at every tick. ``walk``: only
+    advance the memory (advance_memory, the replayed stream's walk)."""
     memory = policy.initial_memory(1)
     fed = []
     optimizer = torch.optim.SGD(policy.trainable_parameters(), lr=0.0)
     for batch in episode:
         fed.append(tuple(q.detach().clone() for q in policy.memory.queries(memory)))
-        if train:
+        if walk:
+            memory = policy.advance_memory(batch['images'], batch['instructions'], memory)
+        elif train:
             losses, memory = policy.compute_loss(batch, memory)
             optimizer.zero_grad()
             losses['loss'].backward()
@@ -80,11 +83,12 @@ def test_training_and_inference_memory_are_identical(backbone_preset, propagatio
     policy = build(backbone_preset, **{'memory.propagation': propagation})
     episode = [fake_batch(policy.config, B=1, seed=t) for t in range(7)]
     fed_train, end_train = stream_memory(policy, episode, train=True)
-    fed_infer, end_infer = stream_memory(policy, episode, train=False)
-    for t, (a, b) in enumerate(zip(fed_train, fed_infer)):
-        assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1]), f'tick {t}'
-    for name in ('step', 'frame', 'chunk', 'chunk_capture'):
-        assert torch.equal(getattr(end_train, name), getattr(end_infer, name)), name
+    for other in (dict(train=False), dict(train=False, walk=True)):
+        fed_other, end_other = stream_memory(policy, episode, **other)
+        for t, (a, b) in enumerate(zip(fed_train, fed_other)):
+            assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1]), f'tick {t}, {other}'
+        for name in ('step', 'frame', 'chunk', 'chunk_capture'):
+            assert torch.equal(getattr(end_train, name), getattr(end_other, name)), name
 
 
 def test_chunk_memory_of_the_policy_changes_only_at_boundaries():

@@ -1,0 +1,99 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Replayed slot streaming: the ring keeps the last frames walked with the memory each was fed,
+and the loss reads frames drawn from it."""
+import json
+
+import pytest
+import torch
+
+from remem_vla_ros.model.memory import MemoryState
+from remem_vla_ros.training.config import TrainConfigError, load_train_config
+from remem_vla_ros.training.replay import ReplayBuffer
+from remem_vla_ros.training.trainer import Trainer, TrainError
+from fake_dataset import write_dataset
+
+
+def walked(first: int, rows: int = 3) -> tuple[dict, MemoryState]:
+    """A batch whose every entry says which frame it is (frame ids first, first+1, ...)."""
+    ids = torch.arange(first, first + rows)
+    batch = {'images': ids.view(-1, 1, 1, 1, 1).expand(rows, 2, 4, 4, 3).to(torch.uint8),
+             'actions': ids.view(-1, 1, 1).float().expand(rows, 5, 7),
+             'action_mask': torch.ones(rows, 5, dtype=torch.bool),
+             'state': ids.view(-1, 1).float().expand(rows, 7),
+             'loss_weight': ids.float(), 'pop_target': None,
+             'instructions': [f'frame {i}' for i in ids.tolist()]}
+    memory = MemoryState(step=ids, frame=ids.view(-1, 1, 1).float().expand(rows, 2, 8),
+                         chunk=-ids.view(-1, 1, 1).float().expand(rows, 2, 8),
+                         chunk_capture=2 * ids.view(-1, 1, 1).float().expand(rows, 2, 8))
+    return batch, memory
+
+
+def test_the_ring_keeps_the_last_frames_and_serves_each_with_its_memory():
+    ring = ReplayBuffer(capacity=7, seed=0)
+    for first in range(0, 12, 3):                   # frames 0..11; the ring keeps 5..11
+        ring.add(*walked(first))
+    assert len(ring) == 7
+    batch, memory = ring.sample(200)
+    ids = batch['state'][:, 0].long()
+    assert set(ids.tolist()) == set(range(5, 12))   # every kept frame comes, no older one
+    assert batch['instructions'] == [f'frame {i}' for i in ids.tolist()]
+    assert torch.equal(batch['images'][:, 0, 0, 0, 0].long(), ids)
+    assert torch.equal(batch['loss_weight'].long(), ids) and 'pop_target' not in batch
+    assert torch.equal(memory.step, ids)
+    assert torch.equal(memory.frame[:, 0, 0].long(), ids)
+    assert torch.equal(memory.chunk[:, 0, 0].long(), -ids)
+    assert torch.equal(memory.chunk_capture[:, 0, 0].long(), 2 * ids)
+
+
+def test_the_ring_refuses_what_it_cannot_serve():
+    ring = ReplayBuffer(capacity=2)
+    with pytest.raises(ValueError, match='replay ring is empty'):
+        ring.sample(1)
+    with pytest.raises(ValueError, match='does not fit a replay ring of 2'):
+        ring.add(*walked(0, rows=3))
+    with pytest.raises(ValueError, match='>= 1'):
+        ReplayBuffer(capacity=0)
+
+
+@pytest.fixture(scope='module')
+def dataset(tmp_path_factory):
+    return write_dataset(tmp_path_factory.mktemp('ds'), (12, 7, 9, 15, 5, 10))
+
+
+def config(dataset, out, *extra):
+    return load_train_config('config/train/tiny.yaml', [
+        f'dataset={dataset}', f'out={out}', 'batch_size=3', 'steps=40', 'progress=false',
+        'model.image_size=32', 'model.image_head.image_size=16', *extra])
+
+
+def test_a_replay_run_walks_the_memory_and_trains_on_frames_from_the_ring(dataset, tmp_path):
+    trainer = Trainer(config(dataset, tmp_path / 'run', 'replay_frames=12', 'lr=2e-3',
+                             'log_every=5', 'checkpoint_every=1000'))
+    read = []
+    original = trainer.policy.compute_loss
+
+    def spy(batch, memory):
+        read.append((batch['state'].clone(), memory.step.clone()))
+        return original(batch, memory)
+
+    trainer.policy.compute_loss = spy
+    trainer.fit()
+    assert len(trainer.replay) == 12 and len(read) == 40
+    # The walk advanced the memory one tick a step, as plain streaming does.
+    assert trainer.memory.step.max() > 0
+    # What the loss read are stored frames with the memory step each was fed: the last
+    # batch's rows are frames of the ring, not necessarily the ones walked last.
+    ring_states = trainer.replay.tensors['state']
+    last_states, last_steps = read[-1]
+    assert all(any(torch.equal(s, r) for r in ring_states) for s in last_states)
+    rows = [json.loads(line) for line in (tmp_path / 'run/metrics.jsonl').read_text().splitlines()]
+    losses = [r['loss'] for r in rows if 'loss' in r]
+    assert sum(losses[-3:]) / 3 < 0.8 * sum(losses[:3]) / 3, losses
+
+
+def test_replay_settings_that_cannot_work_are_refused(dataset, tmp_path):
+    with pytest.raises(TrainConfigError, match='replay_frames must be >= 0'):
+        config(dataset, tmp_path / 'a', 'replay_frames=-1')
+    with pytest.raises(TrainError, match='replay_frames=2 is fewer than the 3 frames walked'):
+        Trainer(config(dataset, tmp_path / 'b', 'replay_frames=2'))
