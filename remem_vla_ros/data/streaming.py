@@ -49,6 +49,9 @@ from remem_vla_ros.data.image_codec import decode_bytes
 from remem_vla_ros.data.keyframes import keyframe_weights
 
 
+LEAD_IN_KEY = 2 ** 31      # RNG key of lead-in draws; start-slot draws count up from 0
+
+
 class StreamError(ValueError):
     """The streamer cannot serve this dataset split as configured."""
 
@@ -153,20 +156,22 @@ class SlotStreamer:
                                       self._weights(data))
         return self.prefixes[episode]
 
-    def _draw_start_episode(self) -> int:
-        """A start slot's next episode: drawn from this rank's share, seeded by the draw
-        count, so a resumed run draws the same."""
+    def _draw(self, *key: int) -> int:
+        """An episode drawn from this rank's share, by an RNG seeded with ``key``: the same
+        draw on a resumed run."""
         pool = sorted(set(self.queue))
-        rng = np.random.default_rng([self.config.seed, self.config.rank, self.start_draws])
-        self.start_draws += 1
+        rng = np.random.default_rng([self.config.seed, self.config.rank, *key])
         return pool[int(rng.integers(len(pool)))]
 
+    def _draw_start_episode(self) -> int:
+        """A start slot's next episode, seeded by the draw count."""
+        self.start_draws += 1
+        return self._draw(self.start_draws - 1)
+
     def _draw_lead_in_episode(self, slot: int) -> int:
-        """The episode a slot's lead-in walks: drawn from this rank's share, seeded by the
-        slot, outside the pass (the pass still gives every episode once)."""
-        pool = sorted(set(self.queue))
-        rng = np.random.default_rng([self.config.seed, self.config.rank, 7919, slot])
-        return pool[int(rng.integers(len(pool)))]
+        """The episode a slot's lead-in walks, outside the pass (the pass still gives every
+        episode once); LEAD_IN_KEY keeps its draws apart from the start slots'."""
+        return self._draw(LEAD_IN_KEY, slot)
 
     def _load(self, slot: _Slot, episode: int, frame: int, end: int | None = None) -> None:
         """:param end: the frame to leave the episode at (None: its end; a start slot's
