@@ -2,8 +2,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """Replayed slot streaming: the ring keeps the last frames walked with the memory each was fed,
 and the loss reads frames drawn from it."""
-import json
-
 import pytest
 import torch
 
@@ -78,18 +76,22 @@ def test_a_replay_run_walks_the_memory_and_trains_on_frames_from_the_ring(datase
         return original(batch, memory)
 
     trainer.policy.compute_loss = spy
-    trainer.fit()
+    walked, losses = [], []
+    for _ in range(40):
+        losses.append(trainer.train_step()['loss'])
+        walked.append(torch.from_numpy(trainer.last_batch['state']))
+        # Every frame the loss read is one the ring holds, with the memory step it was fed.
+        ring = trainer.replay.tensors
+        states, steps = read[-1]
+        for s, t in zip(states, steps):
+            held = [i for i in range(len(trainer.replay)) if torch.equal(ring['state'][i], s)]
+            assert held and any(int(ring['memory.step'][i]) == int(t) for i in held)
     assert len(trainer.replay) == 12 and len(read) == 40
-    # The walk advanced the memory one tick a step, as plain streaming does.
+    # The walk carried the memory on (one tick a step) ...
     assert trainer.memory.step.max() > 0
-    # What the loss read are stored frames with the memory step each was fed: the last
-    # batch's rows are frames of the ring, not necessarily the ones walked last.
-    ring_states = trainer.replay.tensors['state']
-    last_states, last_steps = read[-1]
-    assert all(any(torch.equal(s, r) for r in ring_states) for s in last_states)
-    rows = [json.loads(line) for line in (tmp_path / 'run/metrics.jsonl').read_text().splitlines()]
-    losses = [r['loss'] for r in rows if 'loss' in r]
-    assert sum(losses[-3:]) / 3 < 0.8 * sum(losses[:3]) / 3, losses
+    # ... and the loss did not just read the frames walked that step.
+    assert any(not torch.equal(w, r) for w, (r, _) in zip(walked, read))
+    assert sum(losses[-5:]) / 5 < 0.8 * sum(losses[:5]) / 5, losses
 
 
 def test_replay_settings_that_cannot_work_are_refused(dataset, tmp_path):
