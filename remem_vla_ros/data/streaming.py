@@ -103,7 +103,10 @@ class SlotStreamer:
         self.pass_index = 0
         self.position = 0
         self.queue = self._queue(0)
-        self.slots = [_Slot(lead_in=self._lead_in(i)) for i in range(config.slots)] + \
+        mean_length = np.mean([dataset.episode_length(e) for e in self.episodes])
+        # Lead-ins of i / B of the mean episode length (none without stagger).
+        self.slots = [_Slot(lead_in=int(i * mean_length / config.slots) if config.stagger
+                            else 0) for i in range(config.slots)] + \
             [_Slot(start=True) for _ in range(config.start_slots)]
         self.pool = ThreadPoolExecutor(max_workers=config.prefetch_workers,
                                        thread_name_prefix='slot-decode')
@@ -111,13 +114,6 @@ class SlotStreamer:
         self.start_draws = 0                         # episodes drawn for the start slots
         # Start slots: episode -> its first frames and its loss weights (they come back often).
         self.prefixes: dict[int, tuple[EpisodeData, np.ndarray]] = {}
-
-    def _lead_in(self, slot: int) -> int:
-        """Slot ``slot``'s lead-in length: its share of the mean episode length."""
-        if not self.config.stagger:
-            return 0
-        mean = np.mean([self.dataset.episode_length(e) for e in self.episodes])
-        return int(slot * mean / self.config.slots)
 
     def _queue(self, pass_index: int) -> list[int]:
         """This rank's share of pass ``pass_index``: the same shuffle on every rank, dealt

@@ -122,15 +122,15 @@ class ReMemVLA(nn.Module):
         if images.ndim != 5 or images.shape[1] != len(c.camera_names):
             raise ValueError(f'images must be (B, V={len(c.camera_names)}, H, W, 3) for cameras '
                              f'{c.camera_names}, got {tuple(images.shape)}')
-        if memory.batch_size != images.shape[0]:
-            raise ValueError(f'memory holds {memory.batch_size} samples, the batch has '
-                             f'{images.shape[0]}')
         hidden, new_memory = self._backbone_step(images, instructions, memory)
         return self.connector(hidden), new_memory
 
     def _backbone_step(self, images: torch.Tensor, instructions: list[str],
                        memory: MemoryState) -> tuple[torch.Tensor, MemoryState]:
         """The backbone's rows at every query position (B, N, D), and the memory after them."""
+        if memory.batch_size != images.shape[0]:
+            raise ValueError(f'memory holds {memory.batch_size} samples, the batch has '
+                             f'{images.shape[0]}')
         fed, queries = self._queries(memory)
         hidden = self.backbone(resize(images, self.config.image_size), instructions, queries)
         _, _, out_frame, out_chunk = hidden.split(self.group_sizes, dim=1)
@@ -142,9 +142,6 @@ class ReMemVLA(nn.Module):
         """The memory after one tick on these frames, as compute_loss and sample_actions
         advance it, without the connector and heads: a walk that only carries memory forward
         (replayed slot streaming, training/replay.py)."""
-        if memory.batch_size != images.shape[0]:
-            raise ValueError(f'memory holds {memory.batch_size} samples, the batch has '
-                             f'{images.shape[0]}')
         return self._backbone_step(images, instructions, memory)[1]
 
     def _state(self, data: dict[str, Any], B: int) -> torch.Tensor | None:
