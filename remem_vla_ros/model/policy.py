@@ -254,12 +254,11 @@ class ReMemVLA(nn.Module):
         """One tick's intermediate tensors, for probes (experiments/pad_probe.py): the backbone's
         outputs at every query position (B, N, D), the connector's action features (B, N_a, W)
         and the action head's condition (B, M, W)."""
-        images = resize(observation['images'], self.config.image_size)
-        _, queries = self._queries(memory)
-        hidden = self.backbone(images, observation['instructions'], queries)
+        hidden, _ = self._backbone_step(observation['images'], observation['instructions'],
+                                        memory)
         action_features = self.connector(hidden)[0]
         condition = self.action_head.condition(
-            action_features, self._state(observation, images.shape[0]))
+            action_features, self._state(observation, hidden.shape[0]))
         return {'backbone': hidden, 'action_features': action_features, 'condition': condition}
 
     # -- bookkeeping -------------------------------------------------------------------------
