@@ -16,9 +16,11 @@ def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from remem_vla_ros.experiments.memory_demo import run_demo
+    if not _execute_ticks_valid(args, 'demo'):
+        return 2
     try:
         results = run_demo(args.checkpoint, args.tasks, Path(args.out), args.episodes,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, execute_ticks=args.execute_ticks)
     except FileNotFoundError as error:
         print(f'remem-vla demo: {error}', file=sys.stderr)
         return 2
@@ -323,18 +325,26 @@ def build_parser() -> argparse.ArgumentParser:
         description='ReMem-VLA on a UR5 with ROS 2 Jazzy: tools around the policy.')
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
 
-    from remem_vla_ros.experiments.memory_demo import DEFAULT_CHECKPOINT
+    from remem_vla_ros.experiments import memory_demo
     demo = sub.add_parser(
         'demo', help='the closed-loop memory demo through the real ROS graph',
         description='Start mock_arm_node, sim_scene_node and policy_node (with the committed '
-                    'small checkpoint) in a private ROS domain on loopback, run one episode '
-                    'of each memory task in real time, print success per task, and write '
-                    'OUT/demo.png and an image strip per episode in OUT/strips/.')
-    demo.add_argument('--checkpoint', default=DEFAULT_CHECKPOINT,
-                      help=f'checkpoint directory (default {DEFAULT_CHECKPOINT})')
-    demo.add_argument('--tasks', nargs='+', default=list(TASKS), choices=TASKS,
-                      metavar='TASK', help='tasks (default: all six)')
-    demo.add_argument('--episodes', type=int, default=1, help='episodes per task (1)')
+                    'small checkpoint) in a private ROS domain on loopback, run episodes of '
+                    'the memory tasks in real time, print success per task, and write '
+                    'OUT/demo.png and an image strip per episode in OUT/strips/. The defaults '
+                    'are those of the committed checkpoint (its RECIPE.md): the tasks it was '
+                    'trained on and the execute_ticks it was evaluated with.')
+    demo.add_argument('--checkpoint', default=memory_demo.DEFAULT_CHECKPOINT,
+                      help=f'checkpoint directory (default {memory_demo.DEFAULT_CHECKPOINT})')
+    demo.add_argument('--tasks', nargs='+', default=list(memory_demo.DEFAULT_TASKS),
+                      choices=TASKS, metavar='TASK',
+                      help=f'tasks (default: {" ".join(memory_demo.DEFAULT_TASKS)})')
+    demo.add_argument('--episodes', type=int, default=memory_demo.DEFAULT_EPISODES,
+                      help=f'episodes per task ({memory_demo.DEFAULT_EPISODES})')
+    ticks = memory_demo.DEFAULT_EXECUTE_TICKS
+    demo.add_argument('--execute-ticks', type=int, metavar='N', default=ticks,
+                      help='ticks each chunk is followed before the next replaces it '
+                      f'(policy_node\'s execute_ticks; default {ticks})')
     demo.add_argument('--out', default='demo', help='output directory (demo)')
     demo.add_argument('--no-progress', action='store_true', help='no progress bars')
     demo.set_defaults(func=_demo)

@@ -1,8 +1,8 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""``make demo`` / ``remem-vla demo``: the closed loop through the real ROS graph, one episode
-per memory task, with the small checkpoint the ablation trained (checkpoints/, see its
-RECIPE.md).
+"""``make demo`` / ``remem-vla demo``: the closed loop through the real ROS graph, a few episodes
+per memory task, with the small committed checkpoint (checkpoints/, see its RECIPE.md: three
+episodes of the spatial task, the one it was trained on).
 
 mock_arm_node, sim_scene_node and policy_node run as processes for the whole demo; each task's
 episode resets them through their services and lets policy_node drive in real time. It prints
@@ -16,11 +16,17 @@ from pathlib import Path
 from typing import Any
 
 DEFAULT_CHECKPOINT = 'checkpoints/tiny-memory-dual'
+# How the committed checkpoint is demoed: the tasks it was trained on and the execute_ticks it
+# was evaluated with (its RECIPE.md). Another checkpoint takes --tasks and --execute-ticks.
+DEFAULT_TASKS = ('spatial',)
+DEFAULT_EPISODES = 3
+DEFAULT_EXECUTE_TICKS = 15
 DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's evaluation used
 
 
 def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
-             progress: bool = True) -> dict[str, Any]:
+             progress: bool = True, execute_ticks: int | None = None) -> dict[str, Any]:
+    """:param execute_ticks: policy_node's execute_ticks (None: its default)."""
     from remem_vla_ros.ros.graph_evaluation import evaluate_ros
     from remem_vla_ros.ros.sim_graph import SimGraph
 
@@ -28,8 +34,11 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
     if not (Path(checkpoint) / 'config.json').is_file():
         raise FileNotFoundError(f'no checkpoint at {checkpoint} (config.json missing): train '
                                 f'one with `remem-vla ablation` or pass --checkpoint DIR')
+    out.mkdir(parents=True, exist_ok=True)
     results = {}
-    with SimGraph(tasks[0], log_dir=out / 'logs', checkpoint=checkpoint) as graph:
+    parameters = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
+    with SimGraph(tasks[0], log_dir=out / 'logs', checkpoint=checkpoint,
+                  policy_parameters=parameters) as graph:
         for task in tasks:
             result = evaluate_ros(task, episodes, 'checkpoint', DEMO_SEED, checkpoint=checkpoint,
                                   progress=progress, strips=out / 'strips', graph=graph)

@@ -10,8 +10,8 @@ from tiny_checkpoint import tiny_checkpoint
 
 def test_the_demo_runs_the_closed_loop_and_writes_plot_and_strips(tmp_path, capsys):
     checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
-    assert main(['demo', '--checkpoint', str(checkpoint), '--tasks', 'visual', '--out',
-                 str(tmp_path / 'demo'), '--no-progress']) == 0
+    assert main(['demo', '--checkpoint', str(checkpoint), '--tasks', 'visual', '--episodes', '1',
+                 '--execute-ticks', '15', '--out', str(tmp_path / 'demo'), '--no-progress']) == 0
     printed = capsys.readouterr().out
     assert 'visual: 0% success over 1 episode(s) (chance 33%); no coloured block touched' \
         in printed
@@ -25,3 +25,40 @@ def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
     assert main(['demo', '--checkpoint', str(tmp_path / 'nothing'), '--out',
                  str(tmp_path / 'demo')]) == 2
     assert 'no checkpoint at' in capsys.readouterr().err
+
+
+def test_the_demo_hands_execute_ticks_to_policy_node(tmp_path, monkeypatch):
+    """policy_node still publishes a chunk every tick (memory sees every frame), so the
+    closed loop above cannot tell: the graph's policy_node parameters are checked here."""
+    from remem_vla_ros.experiments import memory_demo
+    from remem_vla_ros.ros import graph_evaluation, sim_graph
+
+    started = []
+
+    class Graph:
+        def __init__(self, task, log_dir=None, checkpoint=None, policy_parameters=None):
+            started.append(policy_parameters)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+    def evaluate(task, *args, **kwargs):
+        return {'success_rate': 1.0, 'chance': 0.33, 'outcomes': []}
+
+    monkeypatch.setattr(sim_graph, 'SimGraph', Graph)
+    monkeypatch.setattr(graph_evaluation, 'evaluate_ros', evaluate)
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'a', execute_ticks=15)
+    memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'b')
+    assert started == [{'execute_ticks': 15}, {}]
+
+
+def test_execute_ticks_below_one_is_refused_before_anything_starts(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['demo', '--checkpoint', str(checkpoint), '--execute-ticks', '0', '--out',
+                 str(tmp_path / 'demo')]) == 2
+    assert '--execute-ticks must be >= 1, got 0' in capsys.readouterr().err
+    assert not (tmp_path / 'demo').exists()
