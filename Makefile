@@ -12,10 +12,14 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Random(os.getpid()).randint(1, 100))')
 export PYTHONUNBUFFERED := 1
 
-# The recipe of the committed checkpoint (checkpoints/tiny-memory-dual/RECIPE.md).
-ABLATION_ARGS ?= --variants dual none chunk frame --demos 40 --steps 8000 --eval-episodes 10 \
-	--ros-episodes 1 --train-option model.use_state=true \
-	--train-option model.action_head.prediction=sample
+# The memory ablation as last run for BENCHMARKS.md ("ninth attempt": the spatial task, dual
+# against no recurrent queries, about 70 min on 2 CPU cores). The committed checkpoint's own
+# recipe is in checkpoints/tiny-memory-dual/RECIPE.md.
+ABLATION_ARGS ?= --tasks spatial --variants dual none --demos 100 --steps 16000 \
+	--eval-episodes 50 --ros-episodes 2 --execute-ticks 15 --perturb-rate 0.3 \
+	--train-option model.action_head.prediction=sample --train-option model.use_state=true \
+	--train-option model.action_frame=relative --train-option model.action_head.noise_samples=4 \
+	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10
 
 .PHONY: venv demo arm-demo ablation test bench bench-model bench-bag2dataset bench-gpu docs clean
 
@@ -36,7 +40,7 @@ demo: $(STAMP)
 arm-demo: $(STAMP)
 	$(VENV)/bin/remem-vla arm-demo
 
-# The memory ablation that trained checkpoints/tiny-memory-dual (see its RECIPE.md).
+# The memory ablation from nothing (see ABLATION_ARGS above).
 ablation: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation $(ABLATION_ARGS)
 
