@@ -65,8 +65,24 @@ def wait_for_service(executor: Executor, client: Client, timeout_s: float = 15.0
 
 
 def call_service(executor: Executor, client: Client, request: Any,
-                 timeout_s: float = 10.0) -> Any:
-    """Call a service that is ready and return its response."""
-    future = client.call_async(request)
-    spin_until(executor, future.done, timeout_s, f'a response from {client.srv_name}')
-    return future.result()
+                 timeout_s: float = 10.0, attempts: int = 3) -> Any:
+    """Call a service that is ready and return its response.
+
+    A request can be lost: right after discovery (service_is_ready can turn true before the
+    reply path is matched) and, rarely, under load; its future then never completes. So the
+    request is sent again after each ``timeout_s`` without a response, ``attempts`` times in
+    all: only for idempotent services (set parameters, reset, enable), as every caller here is.
+
+    :raises GraphTimeout: if no attempt got a response.
+    """
+    for attempt in range(1, attempts + 1):
+        future = client.call_async(request)
+        try:
+            spin_until(executor, future.done, timeout_s, f'a response from {client.srv_name}')
+        except GraphTimeout:
+            client.remove_pending_request(future)
+            if attempt == attempts:
+                raise GraphTimeout(f'no response from {client.srv_name} to {attempts} '
+                                   f'requests, {timeout_s:.1f} s each') from None
+            continue
+        return future.result()
