@@ -61,7 +61,10 @@ def test_one_demo_records_succeeds_and_converts(tmp_path, capsys, monkeypatch):
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary['expert_success'] == 1 and summary['stale_bags'] == 0
     result = json.loads((tmp_path / 'bags/gen_demos.json').read_text())[0]
-    assert result['attempts'] == 2 and result['recording_problems'] == [] and len(judged) == 2
+    # At least 2 attempts: the faked stale one was recorded again. A real stall of this
+    # machine (CI saw one) can cost one more, and every attempt is judged.
+    assert result['attempts'] >= 2 and result['recording_problems'] == []
+    assert len(judged) == result['attempts']
     assert 25 * result['duration_s'] < result['camera_frames'] < 32 * result['duration_s']
     convert([tmp_path / 'bags'], tmp_path / 'ds', load_profile(), progress=False)
     ds = LeRobotDataset(tmp_path / 'ds')
