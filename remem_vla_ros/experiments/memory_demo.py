@@ -27,7 +27,7 @@ DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's eva
 def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
              progress: bool = True, execute_ticks: int | None = None) -> dict[str, Any]:
     """:param execute_ticks: policy_node's execute_ticks (None: its default)."""
-    from remem_vla_ros.ros.graph_evaluation import evaluate_ros
+    from remem_vla_ros.ros.graph_evaluation import evaluate_ros, policy_parameters
     from remem_vla_ros.ros.sim_graph import SimGraph
 
     out = Path(out)
@@ -36,9 +36,8 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
                                 f'one with `remem-vla ablation` or pass --checkpoint DIR')
     out.mkdir(parents=True, exist_ok=True)
     results = {}
-    parameters = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
     with SimGraph(tasks[0], log_dir=out / 'logs', checkpoint=checkpoint,
-                  policy_parameters=parameters) as graph:
+                  policy_parameters=policy_parameters(execute_ticks)) as graph:
         for task in tasks:
             result = evaluate_ros(task, episodes, 'checkpoint', DEMO_SEED, checkpoint=checkpoint,
                                   progress=progress, strips=out / 'strips', graph=graph)

@@ -55,6 +55,11 @@ class _Filmstrip:
         write_strip(path, self.frames, title)
 
 
+def policy_parameters(execute_ticks: int | None) -> dict[str, Any]:
+    """policy_node's parameters for a graph started here (None: its default execute_ticks)."""
+    return {} if execute_ticks is None else {'execute_ticks': execute_ticks}
+
+
 def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  options: dict[str, Any] | None = None, checkpoint: str | None = None,
                  progress: bool = True, max_duration_s: float | None = None,
@@ -67,8 +72,7 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
     :param execute_ticks: policy_node's execute_ticks for a graph started here (None: its
         default)."""
     if graph is None:
-        parameters = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
-        with SimGraph(task, log_dir=log_dir, policy_parameters=parameters,
+        with SimGraph(task, log_dir=log_dir, policy_parameters=policy_parameters(execute_ticks),
                       checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
             return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
                                 max_duration_s, log_dir, strips, graph)
