@@ -12,6 +12,7 @@ grad_clip: 1.0
 keyframe_weight: 1.0       # action-loss weight of departure keyframes (1: uniform, the paper)
 stagger_slots: true        # slot i first walks i/B of an episode, so slot phases spread (README)
 replay_frames: 0           # >0: the loss draws frames from a ring of the last N walked (README)
+image_noise: 0.0           # std, grey levels, of pixel noise on the input frames (README)
 seed: 0
 device: auto
 prefetch_workers: 2

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,8 @@ class TrainConfig:
     stagger_slots: bool = True           # slot i first walks i/B of an episode: phases spread
     replay_frames: int = 0               # >0: the loss draws frames from a ring of the last N
                                          # walked (training/replay.py); 0: the walked frames
+    image_noise: float = 0.0             # std, grey levels, of pixel noise on the input frames
+                                         # (training/augmentation.py); 0: off
     seed: int = 0
     device: str = 'auto'                 # auto: cuda if available, else cpu
     prefetch_workers: int = 2            # threads decoding frames ahead
@@ -67,6 +70,8 @@ class TrainConfig:
               f'keyframe_weight must be >= 1 (1: uniform), got {self.keyframe_weight}')
         check(self.replay_frames >= 0,
               f'replay_frames must be >= 0 (0: off), got {self.replay_frames}')
+        check(math.isfinite(self.image_noise) and self.image_noise >= 0,
+              f'image_noise must be >= 0 grey levels (0: off), got {self.image_noise}')
         check(self.start_slots >= 0 and self.start_frames >= 1,
               f'need start_slots >= 0 and start_frames >= 1, got {self.start_slots}, '
               f'{self.start_frames}')

@@ -31,6 +31,7 @@ from remem_vla_ros.model.normalization import STILL_HALF_RANGE
 from remem_vla_ros.model.heads import resize
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.training import distributed
+from remem_vla_ros.training.augmentation import add_pixel_noise
 from remem_vla_ros.training.config import TrainConfig
 from remem_vla_ros.training.replay import ReplayBuffer
 from remem_vla_ros.training.schedule import lr_factor
@@ -317,6 +318,10 @@ class Trainer:
         self.memory = self.policy.reset_memory(self.memory, reset)
         tensors = _to_torch(batch, self.policy_config.camera_names, self.dataset.camera_names,
                             self.device)
+        if self.config.image_noise:
+            # At the backbone's input size: the model's own resize would average the noise away.
+            tensors['images'] = add_pixel_noise(
+                resize(tensors['images'], self.policy_config.image_size), self.config.image_noise)
         if self.replay is not None:
             # The walk carries the memory on; the loss reads frames drawn from the ring.
             tensors = self._shrink(tensors)

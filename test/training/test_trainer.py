@@ -98,22 +98,28 @@ def test_a_relative_frame_run_saves_the_per_step_chunk_range(dataset, tmp_path, 
     assert np.all(np.max(chunks, 0)[0, :6] < np.max(chunks, 0)[3, :6])   # step 0 moves least
 
 
-def test_a_reset_slot_starts_from_a_fresh_memory(dataset, tmp_path):
-    trainer = Trainer(config(dataset, tmp_path / 'run'))
-    fresh = trainer.policy.initial_memory(1)
+def record_compute_loss(trainer) -> list:
+    """The (batch, memory) of every later ``compute_loss`` call, as the model got them."""
     seen = []
     original = trainer.policy.compute_loss
 
     def spy(batch, memory):
-        seen.append(memory)
+        seen.append((batch, memory))
         return original(batch, memory)
 
     trainer.policy.compute_loss = spy
+    return seen
+
+
+def test_a_reset_slot_starts_from_a_fresh_memory(dataset, tmp_path):
+    trainer = Trainer(config(dataset, tmp_path / 'run'))
+    fresh = trainer.policy.initial_memory(1)
+    seen = record_compute_loss(trainer)
     resets = []
     for _ in range(16):
         trainer.train_step()
         resets.append(trainer.last_batch['reset'].copy())
-    for memory, reset in zip(seen, resets):
+    for (_, memory), reset in zip(seen, resets):
         for slot in range(3):
             is_fresh = all(torch.equal(getattr(memory, f)[slot], getattr(fresh, f)[0])
                            for f in ('frame', 'chunk', 'chunk_capture'))
@@ -127,8 +133,9 @@ def weights(path):
     return load_file(str(path / 'model.safetensors'))
 
 
-@pytest.mark.parametrize('extra', [(), ('start_slots=2', 'keyframe_weight=3')],
-                         ids=['plain', 'start-slots'])
+@pytest.mark.parametrize('extra', [(), ('start_slots=2', 'keyframe_weight=3'),
+                                   ('image_noise=3',)],
+                         ids=['plain', 'start-slots', 'image-noise'])
 def test_resume_is_exact(dataset, tmp_path, extra):
     Trainer(config(dataset, tmp_path / 'straight', 'checkpoint_every=100', *extra)).fit()
     first = Trainer(config(dataset, tmp_path / 'resumed', *extra))
