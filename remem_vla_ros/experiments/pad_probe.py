@@ -14,6 +14,11 @@ that differ by pad the way the expert's do; one that does not samples the same m
 for every frame (within-pad spread, no between-pad difference). No memory is involved: this is
 the first tick, except for the last part: the same frame held for a few ticks, how much
 each memory level then differs between the pads (memory that keeps nothing stays at 0).
+
+The first chunk is also drawn from the same frame as a dataset stores it (JPEG, quality 95, the
+simulated cameras' compressed stream that bag2dataset keeps), with the same noise. Closed loop
+reads raw frames; a policy that fitted the compression artefacts of its training frames gives
+different chunks for the two (``codec_gap_rad``; training/augmentation.py has the remedy).
 """
 from __future__ import annotations
 
@@ -46,6 +51,18 @@ def expert_joint0(seed: int, pad: str, at_s: float) -> float:
     return seen[0]
 
 
+STORED_JPEG_QUALITY = 95      # what the simulated cameras publish and bag2dataset stores
+
+
+def as_stored(rgb: np.ndarray) -> np.ndarray:
+    """An RGB frame after the JPEG round trip of a recorded dataset."""
+    import cv2
+
+    from remem_vla_ros.data.image_codec import decode_bytes, encode
+    return decode_bytes(encode(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), 'jpeg',
+                               STORED_JPEG_QUALITY))
+
+
 def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any]:
     import torch
 
@@ -58,13 +75,15 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
     policy, info = load_checkpoint(checkpoint)
     config = policy.config
     kinematics = UR5Kinematics()
-    images, instructions = [], []
+    images, stored, instructions = [], [], []
     for pad in PADS:
         scene = Scene(kinematics, 'spatial', seed, {'start_pad': pad})
         frames = scene.frames()
         images.append(np.stack([frames[c] for c in config.camera_names]))
+        stored.append(np.stack([as_stored(frames[c]) for c in config.camera_names]))
         instructions.append(scene.episode.instruction)
     images = resize(torch.from_numpy(np.stack(images)), config.image_size)
+    stored = resize(torch.from_numpy(np.stack(stored)), config.image_size)
     state = torch.tensor([*HOME, 0.0], dtype=torch.float32)
     first = {'images': images, 'instructions': instructions, 'state': state.expand(len(PADS), -1)}
     trace = policy.trace(first, policy.initial_memory(len(PADS)))
@@ -77,19 +96,27 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
                                                  'chunk': _relative(memory.chunk)}
     end = config.action_head.chunk_size - 1
     at_s = end / info.fps
-    chunks = {}
-    for i, pad in enumerate(PADS):
-        observation = {'images': images[i:i + 1].expand(draws, -1, -1, -1, -1),
+
+    def first_joint0(views: torch.Tensor, i: int) -> np.ndarray:
+        observation = {'images': views[i:i + 1].expand(draws, -1, -1, -1, -1),
                        'instructions': [instructions[i]] * draws,
                        'state': state.expand(draws, -1)}
         generator = torch.Generator().manual_seed(0)
         chunk, _, _ = policy.sample_actions(observation, policy.initial_memory(draws),
                                             generator=generator)
-        joint0 = chunk[:, end, 0].numpy()
+        return chunk[:, end, 0].numpy()
+
+    chunks = {}
+    for i, pad in enumerate(PADS):
+        joint0 = first_joint0(images, i)
         chunks[pad] = {'policy_mean': round(float(joint0.mean()), 3),
                        'policy_spread': round(float(joint0.std()), 3),
+                       'policy_mean_stored_frame': round(float(first_joint0(stored, i).mean()),
+                                                         3),
                        'expert': round(expert_joint0(seed, pad, at_s), 3)}
     means = np.array([chunks[p]['policy_mean'] for p in PADS])
+    codec_gap = max(abs(chunks[p]['policy_mean'] - chunks[p]['policy_mean_stored_frame'])
+                    for p in PADS)
     expert = np.array([chunks[p]['expert'] for p in PADS])
     return {
         'checkpoint': str(checkpoint), 'seed': seed, 'draws': draws,
@@ -102,4 +129,7 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
         'memory_difference_vs_left': remembered,
         # 1 = the policy's first chunks separate the pads as widely as the expert's.
         'between_pad_range_ratio': round(float(np.ptp(means) / max(np.ptp(expert), 1e-6)), 3),
+        # How far (rad, joint 0, worst pad) the raw frame's first chunk ends from the stored
+        # frame's: 0 for a policy that reads only what both show.
+        'codec_gap_rad': round(float(codec_gap), 3),
     }

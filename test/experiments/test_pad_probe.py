@@ -3,6 +3,9 @@
 """remem-vla probe: per stage, how much the spatial task's three start pads differ."""
 import json
 
+import numpy as np
+import pytest
+
 from remem_vla_ros.cli.main import main
 from tiny_checkpoint import tiny_checkpoint
 
@@ -22,6 +25,10 @@ def test_the_probe_reports_every_stage_and_the_expert_separates_the_pads(tmp_pat
     experts = [chunks[p]['expert'] for p in ('left', 'middle', 'right')]
     assert max(experts) - min(experts) > 0.2          # the expert goes to three places
     assert report['between_pad_range_ratio'] >= 0
+    # The stored (JPEG) frame is drawn with the same noise: the gap is the frames' alone.
+    gaps = [abs(chunks[p]['policy_mean'] - chunks[p]['policy_mean_stored_frame'])
+            for p in ('left', 'middle', 'right')]
+    assert report['codec_gap_rad'] == pytest.approx(max(gaps), abs=1e-3)
     # Held on the first frame, a blind backbone's memory is the same whatever the pad; the
     # chunk level has had one update by tick k + 1 = 31.
     memory = report['memory_difference_vs_left']
@@ -33,3 +40,14 @@ def test_the_probe_reports_every_stage_and_the_expert_separates_the_pads(tmp_pat
 def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
     assert main(['probe', '--checkpoint', str(tmp_path / 'nothing')]) == 1
     assert 'not a checkpoint' in capsys.readouterr().err
+
+
+def test_a_stored_frame_is_the_jpeg_round_trip_of_the_raw_one():
+    from remem_vla_ros.experiments.pad_probe import as_stored
+    from remem_vla_ros.sim.scene import Scene
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+    raw = Scene(UR5Kinematics(), 'spatial', 0, {'start_pad': 'middle'}).frames()['wrist']
+    stored = as_stored(raw)
+    assert stored.shape == raw.shape and stored.dtype == np.uint8
+    difference = np.abs(stored.astype(int) - raw.astype(int))
+    assert 0 < difference.mean() < 2 and difference.max() > 2   # small, but not nothing
