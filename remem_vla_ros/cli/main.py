@@ -143,10 +143,16 @@ def _gen_demos(args: argparse.Namespace) -> int:
     perturbation = _perturbation(args, 'gen-demos', can_perturb=args.mode == 'fast')
     if perturbation is False:
         return 2
+    if args.image_format != 'jpeg' and args.mode != 'fast':
+        print('remem-vla gen-demos: --image-format is for --mode fast; --mode ros records '
+              'raw sensor_msgs/Image, and bag2dataset --image-format picks how they are '
+              'stored', file=sys.stderr)
+        return 2
     if args.mode == 'fast':
         from remem_vla_ros.sim.fast_demos import record_demos
         results = record_demos(args.task, args.episodes, Path(args.out), args.seed, options,
-                               progress=not args.no_progress, perturbation=perturbation)
+                               progress=not args.no_progress, perturbation=perturbation,
+                               image_format=args.image_format)
     else:
         from remem_vla_ros.ros.demo_recorder import generate
         results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
@@ -440,7 +446,8 @@ def build_parser() -> argparse.ArgumentParser:
                     'machine) is recorded again, up to 3 times. Exit status 1 if the expert '
                     'failed an episode or a bag stayed stale. --mode fast '
                     'records the same topics and rates on a simulated clock in-process '
-                    '(cameras as JPEG CompressedImage), about 10x faster than real time.')
+                    '(cameras as JPEG CompressedImage, or PNG with --image-format png), about 10x '
+                    'faster than real time.')
     demos.add_argument('--task', required=True, choices=TASKS, help='memory task')
     demos.add_argument('--episodes', type=int, required=True, help='number of episodes')
     demos.add_argument('--out', required=True, help='directory for the bags')
@@ -448,6 +455,10 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_argument('--mode', default='ros', choices=('ros', 'fast'),
                        help='ros: through the real nodes in real time (default); fast: the '
                        'same core classes on a simulated clock')
+    demos.add_argument('--image-format', default='jpeg', choices=('jpeg', 'png'),
+                       help='--mode fast: the cameras as JPEG q95 (default) or lossless PNG '
+                       'CompressedImage; convert PNG bags with bag2dataset --image-format png '
+                       'to train on the exact frames evaluation renders')
     add_task_options(demos)
     add_perturb_options(demos, '--mode fast')
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')

@@ -10,6 +10,12 @@ received 30 ms later, as JPEG CompressedImage (quality 95, what bag2dataset stor
 passes them through without re-encoding; raw 256x256 frames at 30 Hz would take 2 GB per
 long-horizon demo). The instruction goes on /instruction. bag2dataset converts the bags with
 its default profile.
+
+``image_format='png'`` records lossless PNG CompressedImage instead (about 6 times the bytes),
+for ``bag2dataset --image-format png``: then the dataset's frames are the renders closed-loop
+evaluation reads, bit for bit. JPEG's artefacts are a fraction of a grey level, but the
+simulator repeats its start frames exactly, and a policy can fit them (BENCHMARKS.md, "tenth
+attempt").
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from remem_vla_ros.data.image_codec import encode
 from remem_vla_ros.sim.evaluation import Outcome, run_episode
 from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbation, Perturbations
 from remem_vla_ros.sim.tasks import make_episode
@@ -29,6 +36,7 @@ from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
 CAMERA_HZ = 30.0
 CAMERA_LATENCY_S = 0.03
 JPEG_QUALITY = 95
+IMAGE_FORMATS = ('jpeg', 'png')
 CAMERA_TOPICS = {'wrist': '/wrist_camera/color/image_raw',
                  'third_person': '/third_person_camera/color/image_raw'}
 GRIPPER_JOINT = 'robotiq_85_left_knuckle_joint'
@@ -38,8 +46,9 @@ START_NS = 1_700_000_000_000_000_000
 class _BagEvents:
     """What a recorder would have received, as (receive ns, topic, msgtype, message)."""
 
-    def __init__(self, typestore) -> None:
+    def __init__(self, typestore, image_format: str = 'jpeg') -> None:
         self.types = typestore.types
+        self.image_format = image_format
         self.events: list[tuple[int, str, str, Any]] = []
         self.next_frame = 0
         self.last_t = 0.0              # simulated seconds recorded so far
@@ -60,19 +69,22 @@ class _BagEvents:
             self.next_frame += 1
             receive = ns + int(CAMERA_LATENCY_S * 1e9)
             for name, rgb in scene.frames().items():
-                ok, jpeg = cv2.imencode('.jpg', cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR),
-                                        [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+                data = encode(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), self.image_format,
+                              JPEG_QUALITY)
                 self.events.append((receive, CAMERA_TOPICS[name],
                                     'sensor_msgs/msg/CompressedImage',
                                     self.types['sensor_msgs/msg/CompressedImage'](
-                                        header=self._header(ns), format='jpeg',
-                                        data=np.frombuffer(jpeg.tobytes(), np.uint8))))
+                                        header=self._header(ns), format=self.image_format,
+                                        data=np.frombuffer(data, np.uint8))))
 
 
 def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None = None,
                 kinematics: UR5Kinematics | None = None,
-                perturbation: Perturbation | None = None) -> dict[str, Any]:
+                perturbation: Perturbation | None = None,
+                image_format: str = 'jpeg') -> dict[str, Any]:
     """One expert episode as an MCAP bag at ``path``. :return: its summary (success, cause).
+
+    :param image_format: the cameras' CompressedImage format, 'jpeg' (q95) or 'png' (lossless).
 
     :param perturbation: knock the expert off its path (sim/perturbation.py). That can make
         it miss a grasp, so a failed perturbed episode is played again with other draws
@@ -82,10 +94,12 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
+    if image_format not in IMAGE_FORMATS:
+        raise ValueError(f'image_format must be one of {IMAGE_FORMATS}, got {image_format!r}')
     typestore = get_typestore(Stores.ROS2_JAZZY)
     instruction = make_episode(task, seed, **(options or {})).instruction
     for attempt in range(ATTEMPTS if perturbation is not None else 1):
-        events = _BagEvents(typestore)
+        events = _BagEvents(typestore, image_format)
         events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
                               typestore.types['std_msgs/msg/String'](data=instruction)))
         perturbations = None if perturbation is None else Perturbations(
@@ -118,16 +132,18 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
 
 def record_demos(task: str, episodes: int, out: Path, seed: int = 0,
                  options: dict[str, Any] | None = None, progress: bool = True,
-                 perturbation: Perturbation | None = None) -> list[dict[str, Any]]:
+                 perturbation: Perturbation | None = None,
+                 image_format: str = 'jpeg') -> list[dict[str, Any]]:
     """``episodes`` demos with consecutive seeds into ``out``/episode_NNNN; a summary in
-    ``out``/gen_demos.json (the same shape as gen-demos'). ``perturbation``: perturbed demos."""
+    ``out``/gen_demos.json (the same shape as gen-demos'). ``perturbation``: perturbed demos;
+    ``image_format``: as in record_demo."""
     from tqdm import tqdm
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     kinematics = UR5Kinematics()
     results = [record_demo(task, seed + e, out / f'episode_{e:04d}', options, kinematics,
-                           perturbation)
+                           perturbation, image_format)
                for e in tqdm(range(episodes), desc=f'gen-demos {task} (fast)',
                              disable=not progress)]
     (out / 'gen_demos.json').write_text(json.dumps(results, indent=2))

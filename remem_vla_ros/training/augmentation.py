@@ -8,10 +8,14 @@ pose), the same compressed frame is seen hundreds of times, and the policy can f
 compression artefacts: the committed spatial checkpoint sent the arm to the middle pad from the
 dataset's first frame, and 30 % of the way to the right pad from the same frame rendered raw
 (mean pixel difference 0.4 of 255; BENCHMARKS.md, "tenth attempt"). Gaussian noise a few grey
-levels wide, drawn afresh each step, hides differences that small, so what the policy learns
-from must be visible in any frame a camera could give. It is applied at the size the backbone
-reads (after the area resize, which would otherwise average it away), to the policy's input
-only: the past frame that Past Observation Prediction reconstructs stays clean.
+levels wide, drawn afresh each step, makes every presentation of such a frame different, so the
+policy is pushed to read what is visible in any frame a camera could give. It is applied at the
+size the backbone reads (after the area resize, which would otherwise average it away), to the
+policy's input only: the past frame that Past Observation Prediction reconstructs stays clean.
+
+Measured so far, it narrows the gap and does not close it: with 3 grey levels (and replayed
+streaming) the probe's raw-against-stored difference fell from 0.098 to 0.061 rad. The noise is
+zero-mean, so the codec's structured artefacts still stand out of the average of many draws.
 """
 from __future__ import annotations
 

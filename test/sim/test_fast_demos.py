@@ -30,3 +30,42 @@ def test_a_fast_demo_has_real_rates_succeeds_and_converts(tmp_path, capsys):
     assert ds.num_episodes == 2 and ds.task(0).startswith('press and hold the button for 2')
     # 10 frames a second of recording (the grid starts once every stream has data).
     assert all(abs(ds.episode_length(e) - 10 * duration) <= 2 for e in range(2))
+
+
+def test_png_demos_give_the_frames_evaluation_renders_bit_for_bit(tmp_path, capsys):
+    """--image-format png, converted with bag2dataset's PNG storage: the dataset's first frame
+    is the scene's render itself; the default JPEG path is not (its artefacts are what a
+    policy fitted in BENCHMARKS.md's tenth attempt)."""
+    import dataclasses
+
+    import numpy as np
+
+    from remem_vla_ros.sim.scene import Scene
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+
+    rendered = Scene(UR5Kinematics(), 'temporal', 0, {'hold_s': 2}).frames()
+    first = {}
+    for image_format in ('png', 'jpeg'):
+        bags = tmp_path / f'bags-{image_format}'
+        assert main(['gen-demos', '--task', 'temporal', '--episodes', '1', '--mode', 'fast',
+                     '--out', str(bags), '--task-option', 'hold_s=2', '--image-format',
+                     image_format, '--no-progress']) == 0
+        with AnyReader([bags / 'episode_0000']) as reader:
+            connection = next(c for c in reader.connections
+                              if c.topic == '/wrist_camera/color/image_raw')
+            _, _, raw = next(reader.messages(connections=[connection]))
+            assert reader.deserialize(raw, connection.msgtype).format == image_format
+        profile = dataclasses.replace(load_profile(), image_format=image_format)
+        convert([bags], tmp_path / f'ds-{image_format}', profile, progress=False)
+        frame = next(LeRobotDataset(tmp_path / f'ds-{image_format}').frames(0))
+        first[image_format] = frame.images
+    for camera in ('wrist', 'third_person'):
+        assert np.array_equal(first['png'][camera], rendered[camera])
+        assert not np.array_equal(first['jpeg'][camera], rendered[camera])
+
+
+def test_png_is_refused_where_the_recording_is_raw(tmp_path, capsys):
+    assert main(['gen-demos', '--task', 'temporal', '--episodes', '1', '--mode', 'ros',
+                 '--out', str(tmp_path / 'bags'), '--image-format', 'png']) == 2
+    assert '--image-format is for --mode fast' in capsys.readouterr().err
+    assert not (tmp_path / 'bags').exists()
