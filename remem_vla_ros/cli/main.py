@@ -214,7 +214,8 @@ def _ablation(args: argparse.Namespace) -> int:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,
                       args.eval_episodes, args.ros_episodes, args.train_option,
                       progress=not args.no_progress, backbone_steps=args.backbone_steps,
-                      execute_ticks=args.execute_ticks, perturbation=perturbation)
+                      execute_ticks=args.execute_ticks, perturbation=perturbation,
+                      image_format=args.image_format)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -532,6 +533,9 @@ def build_parser() -> argparse.ArgumentParser:
                           help='follow each executed chunk N policy ticks in every evaluation '
                                '(policy_node\'s execute_ticks; default: its default, 1)')
     add_perturb_options(ablation, 'the demos')
+    ablation.add_argument('--image-format', default='jpeg', choices=('jpeg', 'png'),
+                          help='camera frames of the demos and the dataset: jpeg (q95, the '
+                          'default) or png (lossless, the frames evaluation renders)')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
 

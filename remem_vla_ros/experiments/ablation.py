@@ -58,30 +58,36 @@ def _as_record(perturbation) -> dict[str, Any] | None:
 
 
 def record(out: Path, tasks: list[str], demos: int, progress: bool,
-           perturbation=None) -> None:
+           perturbation=None, image_format: str = 'jpeg') -> None:
     from remem_vla_ros.sim.fast_demos import record_demos
     for task in tasks:
         path = out / 'bags' / task
         if _stage(path):
+            recorded = json.loads((path / 'done.json').read_text()).get('image_format', 'jpeg')
+            if recorded != image_format:
+                raise ValueError(f'{path} holds {recorded} demos, not {image_format}: give '
+                                 f'another --out')
             continue
         if path.exists():                    # an interrupted recording: start it over
             shutil.rmtree(path)
         start = time.monotonic()
         results = record_demos(task, demos, path, seed=0, progress=progress,
-                               perturbation=perturbation)
+                               perturbation=perturbation, image_format=image_format)
         failed = [r for r in results if not r['success']]
         if failed:
             raise RuntimeError(f'the {task} expert failed {len(failed)} demos: {failed[:3]}')
         _done(path, {'demos': demos, 'seconds': round(time.monotonic() - start, 1),
-                     'perturbation': _as_record(perturbation)})
+                     'perturbation': _as_record(perturbation), 'image_format': image_format})
 
 
-def convert(out: Path, tasks: list[str], progress: bool) -> Path:
+def convert(out: Path, tasks: list[str], progress: bool, image_format: str = 'jpeg') -> Path:
+    """:param image_format: how the dataset stores frames; 'png' keeps PNG demos lossless."""
     from remem_vla_ros.bag.converter import convert as bag2dataset
     from remem_vla_ros.bag.profile import load_profile
     dataset = out / 'dataset'
     if not (dataset / 'meta' / 'info.json').is_file():
-        bag2dataset([out / 'bags' / t for t in tasks], dataset, load_profile(), workers=2,
+        profile = dataclasses.replace(load_profile(), image_format=image_format)
+        bag2dataset([out / 'bags' / t for t in tasks], dataset, profile, workers=2,
                     progress=progress)
     return dataset
 
@@ -194,12 +200,14 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> N
 def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
         progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
-        perturbation=None) -> dict[str, Any]:
+        perturbation=None, image_format: str = 'jpeg') -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
         default, replan every tick).
     :param perturbation: record perturbed demos (sim/perturbation.py), or None for plain ones.
+    :param image_format: the demos' camera frames and the dataset's, 'jpeg' or 'png'
+        (lossless: the frames evaluation renders; sim/fast_demos.py).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -207,8 +215,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     if unknown:
         raise ValueError(f'unknown variant(s) {unknown}; known: {list(VARIANTS)}')
     started = time.monotonic()
-    record(out, tasks, demos, progress, perturbation)
-    dataset = convert(out, tasks, progress)
+    record(out, tasks, demos, progress, perturbation, image_format)
+    dataset = convert(out, tasks, progress, image_format)
     backbone = pretrain_backbone(out, dataset, backbone_steps, progress)
     if backbone is not None:
         train_overrides = [f'model.backbone.pretrained={backbone}', *train_overrides]
@@ -230,7 +238,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
                                        for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'execute_ticks': execute_ticks,
-               'perturbation': _as_record(perturbation),
+               'perturbation': _as_record(perturbation), 'image_format': image_format,
                'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),

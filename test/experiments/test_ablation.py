@@ -8,6 +8,7 @@ import json
 import pytest
 
 from remem_vla_ros.cli.main import main
+from remem_vla_ros.data.dataset import LeRobotDataset
 
 
 def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
@@ -15,7 +16,8 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
             '--variants', 'dual', 'none', '--demos', '2', '--steps', '4', '--eval-episodes',
             '1', '--ros-episodes', '0', '--train-option', 'batch_size=2',
             '--train-option', 'model.action_head.sample_steps=2', '--backbone-steps', '3',
-            '--execute-ticks', '2', '--perturb-rate', '0.5', '--no-progress']
+            '--execute-ticks', '2', '--perturb-rate', '0.5', '--image-format', 'png',
+            '--no-progress']
     assert main(args) == 0
     summary = json.loads((tmp_path / 'x/results.json').read_text())
     fast = summary['results']['fast']
@@ -25,6 +27,10 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     assert summary['execute_ticks'] == 2 and fast['dual']['temporal']['execute_ticks'] == 2
     demos = json.loads((tmp_path / 'x/bags/visual/gen_demos.json').read_text())
     assert summary['perturbation']['rate_hz'] == 0.5 and 'perturbations' in demos[0]
+    # The frames were recorded and stored lossless, as asked.
+    stored = next(LeRobotDataset(tmp_path / 'x/dataset').frames(0, decode=False))
+    assert summary['image_format'] == 'png'
+    assert all(data[:8] == b'\x89PNG\r\n\x1a\n' for data in stored.images.values())
     # Evaluation seeds are not the demos' seeds.
     assert fast['dual']['visual']['outcomes'][0]['seed'] >= 100_000
     # The two variants differ in the model they trained.
@@ -42,6 +48,10 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     before = (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns
     assert main(args) == 0
     assert (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns == before
+    # The same directory with JPEG asked for is refused, not mixed.
+    jpeg = [a for a in args if a not in ('--image-format', 'png')]
+    assert main(jpeg) == 1
+    assert 'holds png demos, not jpeg' in capsys.readouterr().err
 
 
 @pytest.mark.parametrize('flags, message', [
