@@ -51,16 +51,14 @@ def expert_joint0(seed: int, pad: str, at_s: float) -> float:
     return seen[0]
 
 
-STORED_JPEG_QUALITY = 95      # what the simulated cameras publish and bag2dataset stores
-
-
 def as_stored(rgb: np.ndarray) -> np.ndarray:
-    """An RGB frame after the JPEG round trip of a recorded dataset."""
+    """An RGB frame after the JPEG round trip of a recorded dataset: the quality the simulated
+    cameras publish in their demos, which bag2dataset keeps."""
     import cv2
 
     from remem_vla_ros.data.image_codec import decode_bytes, encode
-    return decode_bytes(encode(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), 'jpeg',
-                               STORED_JPEG_QUALITY))
+    from remem_vla_ros.sim.fast_demos import JPEG_QUALITY
+    return decode_bytes(encode(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), 'jpeg', JPEG_QUALITY))
 
 
 def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any]:

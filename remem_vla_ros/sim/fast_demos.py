@@ -84,12 +84,11 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
                 image_format: str = 'jpeg') -> dict[str, Any]:
     """One expert episode as an MCAP bag at ``path``. :return: its summary (success, cause).
 
-    :param image_format: the cameras' CompressedImage format, 'jpeg' (q95) or 'png' (lossless).
-
     :param perturbation: knock the expert off its path (sim/perturbation.py). That can make
         it miss a grasp, so a failed perturbed episode is played again with other draws
         (the same task instance), up to perturbation.ATTEMPTS times; the bag holds the last
         attempt.
+    :param image_format: the cameras' CompressedImage format, 'jpeg' (q95) or 'png' (lossless).
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore

@@ -8,8 +8,10 @@ pose), the same compressed frame is seen hundreds of times, and the policy can f
 compression artefacts: the committed spatial checkpoint sent the arm to the middle pad from the
 dataset's first frame, and 30 % of the way to the right pad from the same frame rendered raw
 (mean pixel difference 0.4 of 255; BENCHMARKS.md, "tenth attempt"). Gaussian noise a few grey
-levels wide, drawn afresh each step, makes every presentation of such a frame different, so the
-policy is pushed to read what is visible in any frame a camera could give. It is applied at the
+levels wide, drawn afresh for each walked frame, makes every presentation of such a frame
+different, so the policy is pushed to read what is visible in any frame a camera could give
+(with ``replay_frames`` a frame drawn from the ring keeps the noise it was walked with, the
+frame its stored memory step saw). It is applied at the
 size the backbone reads (after the area resize, which would otherwise average it away), to the
 policy's input only: the past frame that Past Observation Prediction reconstructs stays clean.
 
