@@ -15,14 +15,19 @@ frame goes into this ring of the last N frames together with the memory state it
 the loss reads frames drawn at random from the ring. The recurrence is gradient-free with
 truncated BPTT horizon 1, so a frame's loss needs nothing from the past but that detached state:
 drawing frames out of order changes only which frames share a step. The price: the stored
-states were computed by weights up to N / B steps old, and a resumed run refills the ring
-(resume is then not bit-exact).
+states were computed by weights up to N / B steps old, and the ring is part of the training
+state: each checkpoint's ring file (the newest checkpoint's only, it is large) lets a resumed
+run draw exactly what an uninterrupted one would.
 """
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import torch
+from safetensors import safe_open
+from safetensors.torch import save_file
 
 from remem_vla_ros.model.memory import MemoryState
 
@@ -30,6 +35,7 @@ from remem_vla_ros.model.memory import MemoryState
 # list and is kept beside them.
 _KEYS = ('images', 'actions', 'action_mask', 'state', 'loss_weight', 'pop_target')
 _MEMORY = ('step', 'frame', 'chunk', 'chunk_capture')
+RING_FILE = 'replay_ring.rank{rank}.safetensors'     # beside a checkpoint's training state
 
 
 class ReplayBuffer:
@@ -81,3 +87,25 @@ class ReplayBuffer:
         batch['instructions'] = [self.instructions[i] for i in index.tolist()]
         memory = MemoryState(**{k: picked[f'memory.{k}'] for k in _MEMORY})
         return batch, memory
+
+    def save(self, path: Path) -> None:
+        """The ring as it is (frames, memories, write position, the draw generator)."""
+        tensors = {k: v.detach().cpu().contiguous() for k, v in self.tensors.items()}
+        tensors['generator'] = self.generator.get_state()
+        save_file(tensors, str(path), metadata={
+            'capacity': str(self.capacity), 'size': str(self.size), 'next': str(self.next),
+            'instructions': json.dumps(self.instructions)})
+
+    def load(self, path: Path, device: torch.device) -> None:
+        """Restore what :meth:`save` wrote. :raises ValueError: a ring of another capacity."""
+        with safe_open(str(path), 'pt') as f:
+            meta = f.metadata()
+            if int(meta['capacity']) != self.capacity:
+                raise ValueError(f'{path} holds a replay ring of {meta["capacity"]} frames, '
+                                 f'this run has replay_frames={self.capacity}: resume with '
+                                 f'the same replay_frames')
+            loaded = {k: f.get_tensor(k) for k in f.keys()}
+        self.generator.set_state(loaded.pop('generator'))
+        self.tensors = {k: v.to(device) for k, v in loaded.items()}
+        self.size, self.next = int(meta['size']), int(meta['next'])
+        self.instructions = json.loads(meta['instructions'])

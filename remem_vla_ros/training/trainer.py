@@ -33,7 +33,7 @@ from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.training import distributed
 from remem_vla_ros.training.augmentation import add_pixel_noise
 from remem_vla_ros.training.config import TrainConfig
-from remem_vla_ros.training.replay import ReplayBuffer
+from remem_vla_ros.training.replay import RING_FILE, ReplayBuffer
 from remem_vla_ros.training.schedule import lr_factor
 from remem_vla_ros.training.state import load_training_state, save_training_state
 
@@ -247,8 +247,16 @@ class Trainer:
         torch.set_rng_state(state['rng'])
         log.info('resumed from %s at step %d', directory, self.step)
         if self.replay is not None:
-            log.info('replay_frames: the replay ring starts empty again (not saved), so this '
-                     'resumed run is not bit-identical to an uninterrupted one')
+            ring = directory / RING_FILE.format(rank=self.world.rank)
+            if ring.is_file():
+                try:
+                    self.replay.load(ring, self.device)
+                except ValueError as error:
+                    raise TrainError(f'cannot resume from {directory}: {error}') from None
+            else:
+                log.info('replay_frames: %s has no replay ring (a run without replay wrote '
+                         'it), so the ring starts empty and this resumed run is not '
+                         'bit-identical to an uninterrupted one', directory)
 
     def _info(self) -> CheckpointInfo:
         joints = self.joint_names or CheckpointInfo(self.policy_config).joint_names
@@ -277,6 +285,15 @@ class Trainer:
                                 memories=[MemoryState(**m) for m in memories], streams=streams,
                                 rng_states=rngs, config=self.config.to_dict())
         distributed.barrier(self.world)
+        if self.replay is not None:
+            # Every rank its own ring. Only the newest checkpoint keeps one: a ring holds
+            # replay_frames frames at the model's image size (tiny preset, 1536: ~150 MB).
+            name = RING_FILE.format(rank=self.world.rank)
+            self.replay.save(directory / name)
+            for older in self._checkpoint_dirs():
+                if older != directory:
+                    (older / name).unlink(missing_ok=True)
+            distributed.barrier(self.world)
         return directory
 
     # -- validation --------------------------------------------------------------------------

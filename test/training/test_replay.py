@@ -54,6 +54,28 @@ def test_the_ring_refuses_what_it_cannot_serve():
         ReplayBuffer(capacity=0)
 
 
+def test_a_saved_ring_loads_back_and_draws_what_the_original_would(tmp_path):
+    ring = ReplayBuffer(capacity=7, seed=3)
+    for first in range(0, 12, 3):
+        ring.add(*walked(first))
+    ring.sample(5)                                  # the draw generator has moved on
+    ring.save(tmp_path / 'ring.safetensors')
+    loaded = ReplayBuffer(capacity=7, seed=99)      # another seed: the saved state must win
+    loaded.load(tmp_path / 'ring.safetensors', torch.device('cpu'))
+    assert (len(loaded), loaded.next) == (len(ring), ring.next)
+    for _ in range(2):                              # and after a write, the same again
+        (a, ma), (b, mb) = ring.sample(9), loaded.sample(9)
+        assert a['instructions'] == b['instructions']
+        for key in ('images', 'actions', 'action_mask', 'state', 'loss_weight'):
+            assert torch.equal(a[key], b[key]), key
+        assert torch.equal(ma.frame, mb.frame) and torch.equal(ma.step, mb.step)
+        ring.add(*walked(20))
+        loaded.add(*walked(20))
+    with pytest.raises(ValueError, match='holds a replay ring of 7 frames, this run has '
+                                         'replay_frames=8'):
+        ReplayBuffer(capacity=8).load(tmp_path / 'ring.safetensors', torch.device('cpu'))
+
+
 @pytest.fixture(scope='module')
 def dataset(tmp_path_factory):
     return write_dataset(tmp_path_factory.mktemp('ds'), (12, 7, 9, 15, 5, 10))
@@ -99,3 +121,17 @@ def test_replay_settings_that_cannot_work_are_refused(dataset, tmp_path):
         config(dataset, tmp_path / 'a', 'replay_frames=-1')
     with pytest.raises(TrainError, match='replay_frames=2 is fewer than the 3 frames walked'):
         Trainer(config(dataset, tmp_path / 'b', 'replay_frames=2'))
+
+
+def test_only_the_newest_checkpoint_keeps_the_ring_and_resume_needs_the_same_size(dataset,
+                                                                                   tmp_path):
+    Trainer(config(dataset, tmp_path / 'run', 'replay_frames=6', 'steps=6',
+                   'checkpoint_every=2')).fit()
+    rings = sorted(p.parent.name for p in (tmp_path / 'run/checkpoints').glob('*/replay_ring*'))
+    assert rings == ['step-0000006']
+    with pytest.raises(TrainError, match='holds a replay ring of 6 frames, this run has '
+                                         'replay_frames=9'):
+        Trainer(config(dataset, tmp_path / 'run', 'replay_frames=9', 'steps=8', 'resume=true'))
+    # Nothing was trained or written by the refused resume.
+    assert sorted(p.name for p in (tmp_path / 'run/checkpoints').iterdir()) == [
+        'step-0000002', 'step-0000004', 'step-0000006']

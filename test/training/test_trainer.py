@@ -134,8 +134,8 @@ def weights(path):
 
 
 @pytest.mark.parametrize('extra', [(), ('start_slots=2', 'keyframe_weight=3'),
-                                   ('image_noise=3',)],
-                         ids=['plain', 'start-slots', 'image-noise'])
+                                   ('image_noise=3',), ('replay_frames=7', 'image_noise=3')],
+                         ids=['plain', 'start-slots', 'image-noise', 'replay'])
 def test_resume_is_exact(dataset, tmp_path, extra):
     Trainer(config(dataset, tmp_path / 'straight', 'checkpoint_every=100', *extra)).fit()
     first = Trainer(config(dataset, tmp_path / 'resumed', *extra))
