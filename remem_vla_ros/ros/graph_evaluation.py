@@ -64,18 +64,21 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  options: dict[str, Any] | None = None, checkpoint: str | None = None,
                  progress: bool = True, max_duration_s: float | None = None,
                  log_dir: Path | None = None, strips: Path | None = None,
-                 graph: SimGraph | None = None, execute_ticks: int | None = None
-                 ) -> dict[str, Any]:
+                 graph: SimGraph | None = None, execute_ticks: int | None = None,
+                 seeds: list[int] | None = None) -> dict[str, Any]:
     """:param strips: write an image strip of each episode's third-person view here.
     :param graph: a running SimGraph to use (its policy_node if it has one), e.g. to run
         several tasks on one set of processes; None starts one for these episodes.
     :param execute_ticks: policy_node's execute_ticks for a graph started here (None: its
-        default)."""
+        default).
+    :param seeds: the episodes' seeds (``episodes`` of them); None: ``seed``, ``seed + 1``, ..."""
+    if seeds is not None and len(seeds) != episodes:
+        raise ValueError(f'{len(seeds)} seeds for {episodes} episodes')
     if graph is None:
         with SimGraph(task, log_dir=log_dir, policy_parameters=policy_parameters(execute_ticks),
                       checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
             return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
-                                max_duration_s, log_dir, strips, graph)
+                                max_duration_s, log_dir, strips, graph, seeds=seeds)
     from tqdm import tqdm
 
     options = options or {}
@@ -84,7 +87,7 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
     graph.task = task
     film = _Filmstrip(graph, 1.0) if strips is not None else None
     for e in tqdm(range(episodes), desc=f'eval {task} (ros)', disable=not progress):
-        episode_seed = seed + e
+        episode_seed = seeds[e] if seeds is not None else seed + e
         episode = make_episode(task, episode_seed, policy == 'memoryless-oracle', **options)
         if film is not None:
             film.start()

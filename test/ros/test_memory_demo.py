@@ -4,6 +4,8 @@
 task printed, a plot and an image strip per episode written."""
 import json
 
+import pytest
+
 from remem_vla_ros.cli.main import main
 from tiny_checkpoint import tiny_checkpoint
 
@@ -27,13 +29,14 @@ def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
     assert 'no checkpoint at' in capsys.readouterr().err
 
 
-def test_the_demo_hands_execute_ticks_to_policy_node(tmp_path, monkeypatch):
+def test_the_demo_hands_execute_ticks_to_policy_node_and_its_seeds_to_the_episodes(
+        tmp_path, monkeypatch):
     """policy_node still publishes a chunk every tick (memory sees every frame), so the
     closed loop above cannot tell: the graph's policy_node parameters are checked here."""
     from remem_vla_ros.experiments import memory_demo
     from remem_vla_ros.ros import graph_evaluation, sim_graph
 
-    started = []
+    started, seeds = [], []
 
     class Graph:
         def __init__(self, task, log_dir=None, checkpoint=None, policy_parameters=None):
@@ -46,14 +49,23 @@ def test_the_demo_hands_execute_ticks_to_policy_node(tmp_path, monkeypatch):
             return False
 
     def evaluate(task, *args, **kwargs):
+        seeds.append(kwargs['seeds'])
         return {'success_rate': 1.0, 'chance': 0.33, 'outcomes': []}
 
     monkeypatch.setattr(sim_graph, 'SimGraph', Graph)
     monkeypatch.setattr(graph_evaluation, 'evaluate_ros', evaluate)
     checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
-    memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'a', execute_ticks=15)
+    memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'a', episodes=3,
+                         execute_ticks=15)
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'b')
     assert started == [{'execute_ticks': 15}, {}]
+    assert seeds == [memory_demo.demo_seeds('spatial', 3), [memory_demo.DEMO_SEED]]
+
+
+def test_seeds_that_do_not_match_the_episodes_are_refused_before_anything_starts():
+    from remem_vla_ros.ros.graph_evaluation import evaluate_ros
+    with pytest.raises(ValueError, match='2 seeds for 3 episodes'):
+        evaluate_ros('spatial', 3, 'expert', seeds=[1, 2])
 
 
 def test_execute_ticks_below_one_is_refused_before_anything_starts(tmp_path, capsys):
