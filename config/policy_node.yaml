@@ -40,6 +40,7 @@ policy_node:
       max_acceleration_rad_s2: 5.0
       max_jerk_rad_s3: 100.0
       max_start_deviation_rad: 0.3
+      max_tracking_error_rad: 0.2
     smoothing:
       rate_hz: 25.0
       lookahead_s: 0.1

@@ -8,7 +8,8 @@
     still executing a chunk younger than execute_ticks? -- yes --> keep it (the model ran:
         memory saw the frame), gripper from that chunk's row for this tick
     first target near the commanded state? -- no --> reject the chunk, hold
-    clamp targets to the URDF limits (counted) --> ruckig from the last commanded state
+    clamp targets to the URDF limits (counted) --> ruckig from the last commanded state (from
+        the measured joints when the arm is far from that command: it is not executing it)
     --> trajectory (ends at rest) + gripper command (hysteresis, only on change)
 
 The model is injected (``infer``/``rollback``), so every gate is tested with fakes.
@@ -107,12 +108,21 @@ class PolicyController:
         self.gripper = GripperCommander(config.gripper_threshold, config.gripper_hysteresis,
                                         config.gripper_min_hold_s, config.fps)
         self.counters: Counter[str] = Counter()
+        self.measured: np.ndarray | None = None     # the last tick's measured joints
 
     def commanded_motion(self, now: float, measured: np.ndarray | None) -> JointMotion | None:
-        """Where the last published trajectory has the arm now (at rest at its end), or at
-        rest at the measured positions when nothing was published yet."""
+        """Where the last published trajectory has the arm now (at rest at its end); at rest
+        at the measured positions when nothing was published yet, or when the arm is further
+        than ``max_tracking_error_rad`` from that command. Then it is not executing it (the
+        controller rejected it, a protective stop, an episode reset sent the arm home), and a
+        plan from the command would ask the controller for a jump, which it rejects too: one
+        lost command would lose every later one."""
         if self.commanded is not None:
-            return self.commanded.trajectory.sample(now - self.commanded.start)
+            motion = self.commanded.trajectory.sample(now - self.commanded.start)
+            if measured is None or np.max(np.abs(motion.q - np.asarray(measured))) <= \
+                    self.config.safety.max_tracking_error_rad:
+                return motion
+            self.counters['tracking_lost'] += 1
         return None if measured is None else JointMotion.at_rest(measured)
 
     def _moving(self, now: float) -> bool:
@@ -125,13 +135,15 @@ class PolicyController:
         self.counters[f'hold.{reason.split(":")[0]}'] += 1
         if not self._moving(now) or self.braking:
             return TickResult(hold=reason)
-        trajectory = brake(self.commanded_motion(now, None), self.config.smoothing)
+        trajectory = brake(self.commanded_motion(now, self.measured), self.config.smoothing)
         self.commanded = _Commanded(trajectory, now)
         self.braking = True
         return TickResult(trajectory=trajectory, hold=reason)
 
     def tick(self, inputs: TickInputs, want_pop: bool = False) -> TickResult:
         now = inputs.now
+        if inputs.joint_positions is not None:
+            self.measured = np.asarray(inputs.joint_positions, dtype=np.float64)
         if not self.enabled:
             return self.hold(now, 'disabled')
         stale = stale_inputs(inputs.ages_s, self.config.safety)

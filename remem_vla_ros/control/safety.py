@@ -5,7 +5,8 @@
 A robot must never receive an unsafe command because of bad input: stale sensors hold the arm
 (and pause the episode clock); a non-finite model output holds; a chunk whose first target is
 far from where the arm is commanded now is rejected (a jump the smoother would otherwise chase
-at full speed); targets outside the URDF limits are clamped and counted.
+at full speed); an arm far from its last command is planned from where it is measured;
+targets outside the URDF limits are clamped and counted.
 """
 from __future__ import annotations
 
@@ -27,6 +28,11 @@ class SafetyConfig:
     camera_max_age_s: float = 0.2
     joint_states_max_age_s: float = 0.1
     max_start_deviation_rad: float = 0.3
+    # Further than this from its last command the arm is not executing it (the controller
+    # rejected it, a protective stop, a reset or an operator moved the arm): plan from the
+    # measured joints. Below it the controller's bridge to the first point (0.1 s) absorbs the
+    # difference within the UR5's velocity limits (3.15 rad/s): 0.2 rad there is 2 rad/s.
+    max_tracking_error_rad: float = 0.2
     # The UR5 URDF's position limits (policy_node reads them from the URDF it is given).
     # Rounded (3.1416 for pi) they were 7e-6 rad wider than the arm's, and a chunk clamped to
     # them was rejected whole by the controller.

@@ -112,6 +112,10 @@ PARAMETERS = (
     ParameterSpec('limits.max_start_deviation_rad', 0.3,
                   'reject a chunk whose first target is further than this from the command',
                   min_value=0.001, max_value=6.3),
+    ParameterSpec('limits.max_tracking_error_rad', 0.2,
+                  'plan from the measured joints, not the last command, when the arm is further '
+                  'than this from it (a rejected trajectory, a protective stop, a reset)',
+                  min_value=0.001, max_value=6.3),
     ParameterSpec('smoothing.rate_hz', 25.0, 'trajectory points per second (the controller '
                   'interpolates between them; 50 tracks no better and costs twice the time)',
                   min_value=5.0, max_value=500.0),
@@ -244,6 +248,7 @@ class PolicyNode(Node):
                 camera_max_age_s=values['staleness.camera_max_age_s'],
                 joint_states_max_age_s=values['staleness.joint_states_max_age_s'],
                 max_start_deviation_rad=values['limits.max_start_deviation_rad'],
+                max_tracking_error_rad=values['limits.max_tracking_error_rad'],
                 lower=tuple(limits.lower), upper=tuple(limits.upper)),
             smoothing=SmoothingConfig(
                 rate_hz=values['smoothing.rate_hz'], lookahead_s=values['smoothing.lookahead_s'],

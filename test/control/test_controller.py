@@ -284,3 +284,63 @@ def test_relative_joints_out_of_range_are_refused():
 def test_execute_ticks_below_one_is_refused():
     with pytest.raises(ValueError, match='execute_ticks'):
         ControllerConfig(execute_ticks=0)
+
+
+def test_an_arm_far_from_its_command_is_planned_from_where_it_is_measured():
+    """The arm is not executing the last command (a reset sent it home, the controller
+    rejected the trajectory): the next plan starts at rest at the measured joints, not at the
+    command, which would ask for a jump."""
+    controller, model = make(max_tracking_error_rad=0.2)
+    for k in range(3):
+        controller.tick(inputs(0.1 * k))
+    elsewhere = HOME + np.array([0.5, 0, 0, 0, 0, 0])
+    commanded = controller.commanded_motion(0.3, None).q
+    assert np.abs(commanded - elsewhere).max() > 0.2
+    # A chunk that starts where the arm is (as a relative-frame checkpoint's does).
+    model.next = lambda chunk: np.concatenate([chunk[:, :6] - chunk[0, :6] + elsewhere,
+                                               chunk[:, 6:]], 1)
+    result = controller.tick(inputs(0.3, joints=elsewhere))
+    assert result.hold is None
+    np.testing.assert_array_equal(result.trajectory.start.q, elsewhere)
+    assert np.all(result.trajectory.start.qd == 0) and controller.counters['tracking_lost'] == 1
+    # Within the tolerance it still plans from the command (the arm lags it a little).
+    lagging = controller.commanded_motion(0.4, None).q - 0.05
+    result = controller.tick(inputs(0.4, joints=lagging))
+    assert controller.counters['tracking_lost'] == 1
+    assert np.abs(result.trajectory.start.q - lagging).max() == pytest.approx(0.05)
+
+
+def test_after_a_reset_sends_the_arm_home_the_mock_arm_accepts_the_next_trajectory():
+    """The closed loop that failed: a sim reset teleports the arm home between episodes while
+    policy_node's command ends elsewhere. Planned from the command, every later trajectory
+    asked the controller for a jump and was rejected, so the arm stood still all episode."""
+    from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
+    from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
+    from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
+
+    arm = MockArm(MockArmConfig())
+    controller, model = make(max_start_deviation_rad=1.0)
+    model.next = None
+    far = HOME + np.array([0.6, -0.3, 0.3, 0, 0, 0])
+
+    def send(result, now):
+        points = [TrajectoryPoint(float(t), list(q), list(qd), list(qdd))
+                  for t, q, qd, qdd in zip(*result.trajectory.published(0.1))]
+        arm.set_trajectory(TrajectoryCommand(list(UR_JOINT_NAMES), points), now)
+
+    now = 0.0
+    for _ in range(40):                                  # 4 s at 10 Hz, towards far
+        measured = arm.step(now).positions[:6]
+        model.next = lambda chunk, q=measured: np.concatenate(
+            [np.linspace(q, far, 31)[1:], chunk[:, 6:]], 1)
+        send(controller.tick(inputs(now, joints=measured)), now)
+        for k in range(1, 13):
+            arm.step(now + k * 0.008)
+        now += 0.1
+    assert np.abs(arm.step(now).positions[:6] - HOME).max() > 0.3
+    arm.reset()                                          # home, as sim_graph's episode reset
+    controller.reset()
+    measured = arm.step(now).positions[:6]
+    np.testing.assert_allclose(measured, HOME, atol=1e-9)
+    send(controller.tick(inputs(now, joints=measured)), now)   # raises if rejected
+    assert controller.counters['tracking_lost'] == 1
