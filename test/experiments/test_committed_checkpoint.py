@@ -43,3 +43,21 @@ def test_the_committed_checkpoint_remembers_what_it_saw():
             runner.infer(scene.frames(), np.append(HOME, 0.0))
         memories.append(runner.memory.frame)
     assert float((memories[0] - memories[1]).norm() / memories[0].norm()) > 0.05
+
+
+def test_the_committed_checkpoint_heads_for_the_block_on_every_pad():
+    """From each start pad's first frame as the simulator renders it (what closed loop reads)
+    its first chunk heads for that pad: joint 0 at the chunk's end within 0.05 rad of the
+    expert's (the pads are 0.35-0.37 rad apart there). The checkpoint it replaced, trained on
+    JPEG frames, ended the middle pad's chunk 0.094 rad off, toward the right pad, and failed
+    the first pick in 11 of 30 episodes (BENCHMARKS.md, tenth and eleventh attempts)."""
+    from remem_vla_ros.experiments.pad_probe import expert_joint0
+
+    runner = PolicyRunner(ROOT / DEFAULT_CHECKPOINT)
+    end = runner.info.config.action_head.chunk_size - 1
+    for pad in ('left', 'middle', 'right'):
+        scene = Scene(UR5Kinematics(), 'spatial', 100_000, {'start_pad': pad})
+        runner.reset(scene.episode.instruction)
+        chunk = runner.infer(scene.frames(), np.append(HOME, 0.0)).chunk
+        expert = expert_joint0(100_000, pad, end / runner.info.fps)
+        assert abs(chunk[end, 0] - expert) < 0.05, (pad, chunk[end, 0], expert)
