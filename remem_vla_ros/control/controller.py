@@ -16,6 +16,7 @@ The model is injected (``infer``/``rollback``), so every gate is tested with fak
 """
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -108,7 +109,7 @@ class PolicyController:
         self.gripper = GripperCommander(config.gripper_threshold, config.gripper_hysteresis,
                                         config.gripper_min_hold_s, config.fps)
         self.counters: Counter[str] = Counter()
-        self.measured: np.ndarray | None = None     # the last tick's measured joints
+        self.measured: np.ndarray | None = None     # the last tick's, if fresh
 
     def commanded_motion(self, now: float, measured: np.ndarray | None) -> JointMotion | None:
         """Where the last published trajectory has the arm now (at rest at its end); at rest
@@ -142,8 +143,11 @@ class PolicyController:
 
     def tick(self, inputs: TickInputs, want_pop: bool = False) -> TickResult:
         now = inputs.now
-        if inputs.joint_positions is not None:
-            self.measured = np.asarray(inputs.joint_positions, dtype=np.float64)
+        # Only a fresh reading may overrule the command: a stale one is where the arm was.
+        fresh = inputs.ages_s.get('joint_states', math.inf) <= \
+            self.config.safety.joint_states_max_age_s
+        self.measured = None if inputs.joint_positions is None or not fresh else \
+            np.asarray(inputs.joint_positions, dtype=np.float64)
         if not self.enabled:
             return self.hold(now, 'disabled')
         stale = stale_inputs(inputs.ages_s, self.config.safety)

@@ -310,6 +310,22 @@ def test_an_arm_far_from_its_command_is_planned_from_where_it_is_measured():
     assert np.abs(result.trajectory.start.q - lagging).max() == pytest.approx(0.05)
 
 
+def test_a_stale_joint_reading_does_not_overrule_the_command():
+    """Holding on stale joint states brakes from the command: the stale reading is where the
+    arm was, and a brake to it would be the jump the check exists to avoid."""
+    controller, model = make()
+    for k in range(3):
+        controller.tick(inputs(0.1 * k))
+    commanded = controller.commanded_motion(0.3, None)
+    stale = TickInputs(now=0.3, images={'wrist': None},
+                       ages_s={'wrist': 0.01, 'joint_states': 5.0},
+                       joint_positions=HOME + 0.5)
+    result = controller.tick(stale)
+    assert result.hold.startswith('stale:joint_states') and result.trajectory is not None
+    np.testing.assert_allclose(result.trajectory.start.q, commanded.q, atol=1e-12)
+    assert controller.counters['tracking_lost'] == 0
+
+
 def test_after_a_reset_sends_the_arm_home_the_mock_arm_accepts_the_next_trajectory():
     """The closed loop that failed: a sim reset teleports the arm home between episodes while
     policy_node's command ends elsewhere. Planned from the command, every later trajectory
