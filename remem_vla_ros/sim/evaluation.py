@@ -127,6 +127,14 @@ def gripper_reading() -> Hysteresis:
     return Hysteresis(defaults.threshold, defaults.hysteresis, closed=None)
 
 
+def trajectory_command(trajectory, first_point_s: float = 0.1) -> TrajectoryCommand:
+    """A control.smoothing.Trajectory as policy_node publishes it (its smoothing.first_point_s
+    default 0.1 s), for the mock arm."""
+    points = [TrajectoryPoint(float(t), list(q), list(qd), list(qdd))
+              for t, q, qd, qdd in zip(*trajectory.published(first_point_s))]
+    return TrajectoryCommand(list(UR_JOINT_NAMES), points)
+
+
 class _CheckpointPolicy:
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
 
@@ -159,10 +167,7 @@ class _CheckpointPolicy:
         if self.on_tick is not None:
             self.on_tick(t, frames, result, self.runner)
         if result.trajectory is not None:
-            # As policy_node publishes it (smoothing.first_point_s default 0.1 s).
-            points = [TrajectoryPoint(float(tt), list(q), list(qd), list(qdd))
-                      for tt, q, qd, qdd in zip(*result.trajectory.published(0.1))]
-            arm.set_trajectory(TrajectoryCommand(list(UR_JOINT_NAMES), points), t)
+            arm.set_trajectory(trajectory_command(result.trajectory), t)
         if result.gripper is not None:
             arm.command_gripper([result.gripper])
 

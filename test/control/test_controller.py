@@ -330,19 +330,15 @@ def test_after_a_reset_sends_the_arm_home_the_mock_arm_accepts_the_next_trajecto
     """The closed loop that failed: a sim reset teleports the arm home between episodes while
     policy_node's command ends elsewhere. Planned from the command, every later trajectory
     asked the controller for a jump and was rejected, so the arm stood still all episode."""
+    from remem_vla_ros.sim.evaluation import trajectory_command
     from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
-    from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
-    from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
 
     arm = MockArm(MockArmConfig())
     controller, model = make(max_start_deviation_rad=1.0)
-    model.next = None
     far = HOME + np.array([0.6, -0.3, 0.3, 0, 0, 0])
 
     def send(result, now):
-        points = [TrajectoryPoint(float(t), list(q), list(qd), list(qdd))
-                  for t, q, qd, qdd in zip(*result.trajectory.published(0.1))]
-        arm.set_trajectory(TrajectoryCommand(list(UR_JOINT_NAMES), points), now)
+        arm.set_trajectory(trajectory_command(result.trajectory), now)
 
     now = 0.0
     for _ in range(40):                                  # 4 s at 10 Hz, towards far
