@@ -48,7 +48,7 @@ def test_the_committed_checkpoint_remembers_what_it_saw():
 def test_the_committed_checkpoint_heads_for_the_block_on_every_pad():
     """From each start pad's first frame as the simulator renders it (what closed loop reads)
     its first chunk heads for that pad: joint 0 at the chunk's end within 0.05 rad of the
-    expert's (the pads are 0.35-0.37 rad apart there). The checkpoint it replaced, trained on
+    expert's (the pads are 0.34-0.36 rad apart there). The checkpoint it replaced, trained on
     JPEG frames, ended the middle pad's chunk 0.094 rad off, toward the right pad, and failed
     the first pick in 11 of 30 episodes (BENCHMARKS.md, tenth and eleventh attempts)."""
     from remem_vla_ros.experiments.pad_probe import expert_joint0
