@@ -287,7 +287,8 @@ class Trainer:
         distributed.barrier(self.world)
         if self.replay is not None:
             # Every rank its own ring. Only the newest checkpoint keeps one: a ring holds
-            # replay_frames frames at the model's image size (tiny preset, 1536: ~150 MB).
+            # replay_frames frames at the model's image size (tiny preset, 1536: the camera
+            # pairs alone are 38 MB) and their memory states.
             name = RING_FILE.format(rank=self.world.rank)
             self.replay.save(directory / name)
             for older in self._checkpoint_dirs():
