@@ -148,14 +148,27 @@ def _gen_demos(args: argparse.Namespace) -> int:
               'raw sensor_msgs/Image, and bag2dataset --image-format picks how they are '
               'stored', file=sys.stderr)
         return 2
+    if args.episodes < 1:
+        print(f'remem-vla gen-demos: --episodes must be >= 1, got {args.episodes}',
+              file=sys.stderr)
+        return 2
+    if args.balanced and options:
+        print('remem-vla gen-demos: --balanced picks seeds by the answers the seeds draw; '
+              '--task-option would overrule them (give one or the other)', file=sys.stderr)
+        return 2
+    if args.balanced:
+        from remem_vla_ros.sim.tasks.balanced import balanced_seeds
+        seeds = balanced_seeds(args.task, args.episodes, args.seed)
+    else:
+        seeds = list(range(args.seed, args.seed + args.episodes))
     if args.mode == 'fast':
         from remem_vla_ros.sim.fast_demos import record_demos
-        results = record_demos(args.task, args.episodes, Path(args.out), args.seed, options,
+        results = record_demos(args.task, seeds, Path(args.out), options,
                                progress=not args.no_progress, perturbation=perturbation,
                                image_format=args.image_format)
     else:
         from remem_vla_ros.ros.demo_recorder import generate
-        results = generate(args.task, args.episodes, Path(args.out), args.seed, options,
+        results = generate(args.task, seeds, Path(args.out), options,
                            log_dir=Path(args.out), progress=not args.no_progress)
     succeeded = sum(r['success'] for r in results)
     # Only --mode ros records in real time, where a stall of the machine can leave a stale bag.
@@ -453,6 +466,12 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_argument('--episodes', type=int, required=True, help='number of episodes')
     demos.add_argument('--out', required=True, help='directory for the bags')
     demos.add_argument('--seed', type=int, default=0, help='seed of the first episode (0)')
+    demos.add_argument('--balanced', action='store_true',
+                       help='take seeds from --seed on in turns over the answers memory must '
+                       'give (the expert\'s decisions: spatial\'s start pad), so each answer has '
+                       'as many demos: 42 spatial demos start 14 times on every pad, where '
+                       'seeds 0-39 start 19 right, 11 middle, 10 left. gen_demos.json lists '
+                       'the seeds')
     demos.add_argument('--mode', default='ros', choices=('ros', 'fast'),
                        help='ros: through the real nodes in real time (default); fast: the '
                        'same core classes on a simulated clock')

@@ -71,7 +71,7 @@ def record(out: Path, tasks: list[str], demos: int, progress: bool,
         if path.exists():                    # an interrupted recording: start it over
             shutil.rmtree(path)
         start = time.monotonic()
-        results = record_demos(task, demos, path, seed=0, progress=progress,
+        results = record_demos(task, range(demos), path, progress=progress,
                                perturbation=perturbation, image_format=image_format)
         failed = [r for r in results if not r['success']]
         if failed:

@@ -7,9 +7,9 @@ episodes of the spatial task, the one it was trained on).
 mock_arm_node, sim_scene_node and policy_node run as processes for the whole demo; each task's
 episode resets them through their services and lets policy_node drive in real time. It prints
 success per task and writes OUT/demo.json, OUT/demo.png (success per task against chance) and
-OUT/strips/<task>_<seed>.png (the third-person view once a second). Its episodes are picked to
-show each answer memory must give once before any repeats (demo_seeds): the spatial demo puts
-the block back on the left, middle and right pads, not on one pad three times.
+OUT/strips/<task>_<seed>.png (the third-person view once a second). Its episodes take turns
+over the answers memory must give (sim/tasks/balanced.py): the spatial demo puts the block back
+on the left, middle and right pads, not on one pad three times.
 """
 from __future__ import annotations
 
@@ -24,30 +24,6 @@ DEFAULT_TASKS = ('spatial',)
 DEFAULT_EPISODES = 3
 DEFAULT_EXECUTE_TICKS = 15
 DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's evaluation used
-SEED_WINDOW = 100            # demo_seeds picks among this many seeds from DEMO_SEED on
-
-
-def demo_seeds(task: str, episodes: int, first: int = DEMO_SEED,
-               window: int = SEED_WINDOW) -> list[int]:
-    """``episodes`` seeds from ``first`` on that take turns over the answers memory must give
-    (the expert's decisions: for spatial the return pad), in the order the answers first
-    appear; each answer's seeds in increasing order. A task whose answers rarely repeat (a
-    release time) gets consecutive seeds. Consecutive seeds alone can all share one answer
-    (200000-200002 all start on the middle pad), and then a demo cannot show memory."""
-    from remem_vla_ros.sim.tasks import REGISTRY, make_episode
-
-    spec = REGISTRY[task]
-    groups: dict[str, list[int]] = {}
-    for seed in range(first, first + max(window, episodes)):
-        answer = repr(sorted(spec.truth(make_episode(task, seed).info).items()))
-        groups.setdefault(answer, []).append(seed)
-    picked: list[int] = []
-    queues = list(groups.values())
-    while len(picked) < episodes:
-        for queue in queues:
-            if queue and len(picked) < episodes:
-                picked.append(queue.pop(0))
-    return picked
 
 
 def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
@@ -55,6 +31,7 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
     """:param execute_ticks: policy_node's execute_ticks (None: its default)."""
     from remem_vla_ros.ros.graph_evaluation import evaluate_ros, policy_parameters
     from remem_vla_ros.ros.sim_graph import SimGraph
+    from remem_vla_ros.sim.tasks.balanced import balanced_seeds
 
     out = Path(out)
     if not (Path(checkpoint) / 'config.json').is_file():
@@ -67,7 +44,7 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
         for task in tasks:
             result = evaluate_ros(task, episodes, 'checkpoint', checkpoint=checkpoint,
                                   progress=progress, strips=out / 'strips', graph=graph,
-                                  seeds=demo_seeds(task, episodes))
+                                  seeds=balanced_seeds(task, episodes, DEMO_SEED))
             results[task] = result
             print(f'{task:>13}: {result["success_rate"]:.0%} success over {episodes} '
                   f'episode(s) (chance {result["chance"]:.0%})'

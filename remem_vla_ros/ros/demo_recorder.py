@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -115,10 +116,10 @@ def recording_problems(bag: Path) -> list[str]:
     return problems
 
 
-def generate(task: str, episodes: int, out: Path, seed: int = 0,
+def generate(task: str, seeds: Sequence[int], out: Path,
              options: dict[str, Any] | None = None, log_dir: Path | None = None,
              progress: bool = True) -> list[dict[str, Any]]:
-    """Record ``episodes`` expert demos into ``out``/episode_NNNN (one MCAP bag each).
+    """Record one expert demo per seed into ``out``/episode_NNNN (one MCAP bag each), in order.
 
     :return: per episode: bag path, seed, success as sim_scene_node judged it, frames, the
         recording attempts and what bag2dataset would still cut (empty when it converts whole).
@@ -135,8 +136,8 @@ def generate(task: str, episodes: int, out: Path, seed: int = 0,
         for topic, kind in RECORDED.items():
             graph.node.create_subscription(kind, topic, recorder.callback(topic), 50)
         instruction = graph.node.create_publisher(String, '/instruction', 10)
-        for e in tqdm(range(episodes), desc=f'gen-demos {task}', disable=not progress):
-            episode_seed = seed + e
+        for e, episode_seed in enumerate(tqdm(seeds, desc=f'gen-demos {task}',
+                                              disable=not progress)):
             episode = make_episode(task, episode_seed, **options)
             bag = out / f'episode_{e:04d}'
             for attempt in range(1, RECORD_ATTEMPTS + 1):

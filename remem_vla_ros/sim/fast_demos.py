@@ -20,6 +20,7 @@ attempt").
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -129,11 +130,11 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
     return summary
 
 
-def record_demos(task: str, episodes: int, out: Path, seed: int = 0,
+def record_demos(task: str, seeds: Sequence[int], out: Path,
                  options: dict[str, Any] | None = None, progress: bool = True,
                  perturbation: Perturbation | None = None,
                  image_format: str = 'jpeg') -> list[dict[str, Any]]:
-    """``episodes`` demos with consecutive seeds into ``out``/episode_NNNN; a summary in
+    """One demo per seed into ``out``/episode_NNNN, in order; a summary in
     ``out``/gen_demos.json (the same shape as gen-demos'). ``perturbation``: perturbed demos;
     ``image_format``: as in record_demo."""
     from tqdm import tqdm
@@ -141,9 +142,9 @@ def record_demos(task: str, episodes: int, out: Path, seed: int = 0,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     kinematics = UR5Kinematics()
-    results = [record_demo(task, seed + e, out / f'episode_{e:04d}', options, kinematics,
+    results = [record_demo(task, seed, out / f'episode_{e:04d}', options, kinematics,
                            perturbation, image_format)
-               for e in tqdm(range(episodes), desc=f'gen-demos {task} (fast)',
-                             disable=not progress)]
+               for e, seed in enumerate(tqdm(seeds, desc=f'gen-demos {task} (fast)',
+                                             disable=not progress))]
     (out / 'gen_demos.json').write_text(json.dumps(results, indent=2))
     return results

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from remem_vla_ros.cli.main import main
+from remem_vla_ros.sim.tasks.balanced import balanced_seeds
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -59,7 +60,7 @@ def test_the_demo_hands_execute_ticks_to_policy_node_and_its_seeds_to_the_episod
                          execute_ticks=15)
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'b')
     assert started == [{'execute_ticks': 15}, {}]
-    assert seeds == [memory_demo.demo_seeds('spatial', 3), [memory_demo.DEMO_SEED]]
+    assert seeds == [balanced_seeds('spatial', 3, memory_demo.DEMO_SEED), [memory_demo.DEMO_SEED]]
 
 
 def test_seeds_that_do_not_match_the_episodes_are_refused_before_anything_starts():

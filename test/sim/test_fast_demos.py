@@ -69,3 +69,29 @@ def test_png_is_refused_where_the_recording_is_raw(tmp_path, capsys):
                  '--out', str(tmp_path / 'bags'), '--image-format', 'png']) == 2
     assert '--image-format is for --mode fast' in capsys.readouterr().err
     assert not (tmp_path / 'bags').exists()
+
+
+def test_balanced_demos_start_once_on_every_pad(tmp_path, capsys):
+    from remem_vla_ros.sim.tasks import make_episode
+    from remem_vla_ros.sim.tasks.balanced import balanced_seeds
+
+    assert main(['gen-demos', '--task', 'spatial', '--episodes', '3', '--mode', 'fast',
+                 '--balanced', '--out', str(tmp_path / 'bags'), '--no-progress']) == 0
+    results = json.loads((tmp_path / 'bags/gen_demos.json').read_text())
+    seeds = [r['seed'] for r in results]
+    assert seeds == balanced_seeds('spatial', 3) and seeds != [0, 1, 2]
+    pads = [make_episode('spatial', s).info['start_pad'] for s in seeds]
+    assert sorted(pads) == ['left', 'middle', 'right']
+    assert all(r['success'] for r in results)
+    assert sorted(p.name for p in (tmp_path / 'bags').glob('episode_*')) == [
+        'episode_0000', 'episode_0001', 'episode_0002']
+
+
+def test_balanced_with_a_task_option_or_no_episodes_is_refused(tmp_path, capsys):
+    common = ['gen-demos', '--task', 'spatial', '--mode', 'fast', '--out', str(tmp_path / 'b')]
+    assert main(common + ['--episodes', '3', '--balanced',
+                          '--task-option', 'start_pad=left']) == 2
+    assert '--task-option would overrule them' in capsys.readouterr().err
+    assert main(common + ['--episodes', '0']) == 2
+    assert '--episodes must be >= 1, got 0' in capsys.readouterr().err
+    assert not (tmp_path / 'b').exists()

@@ -1,0 +1,40 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Episode seeds that take turns over the answers memory must give.
+
+A task's answer is what its expert decides from memory (spatial: the pad the block goes back
+to). Consecutive seeds draw the answers unevenly: seeds 0-39 start the spatial block 19 times
+on the right pad, 11 on the middle and 10 on the left, and a policy trained on them learns the
+common answer best. A demo of three consecutive seeds can even show one answer three times
+(200000-200002 all start on the middle pad). Balanced seeds give every answer its turn.
+"""
+from __future__ import annotations
+
+SEED_WINDOW = 100     # seeds looked at from ``first`` on, at the least
+
+
+def balanced_seeds(task: str, episodes: int, first: int = 0,
+                   window: int = SEED_WINDOW) -> list[int]:
+    """``episodes`` distinct seeds from ``first`` on that take turns over the task's answers,
+    in the order the answers first appear; each answer's seeds in increasing order.
+
+    It looks at max(window, 3 * episodes) seeds, so an answer that is rarer than one in three
+    can run out, and then the others fill its turns. A task whose answers rarely repeat (a
+    release time) gets consecutive seeds.
+    """
+    from remem_vla_ros.sim.tasks import REGISTRY, make_episode
+
+    if episodes < 0:
+        raise ValueError(f'episodes must be >= 0, got {episodes}')
+    spec = REGISTRY[task]
+    groups: dict[str, list[int]] = {}
+    for seed in range(first, first + max(window, 3 * episodes)):
+        answer = repr(sorted(spec.truth(make_episode(task, seed).info).items()))
+        groups.setdefault(answer, []).append(seed)
+    picked: list[int] = []
+    queues = list(groups.values())
+    while len(picked) < episodes:
+        for queue in queues:
+            if queue and len(picked) < episodes:
+                picked.append(queue.pop(0))
+    return picked

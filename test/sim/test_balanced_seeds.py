@@ -1,0 +1,49 @@
+# Copyright 2026 The remem_vla_ros Authors
+# SPDX-License-Identifier: Apache-2.0
+"""Balanced seeds take turns over the answers memory must give (demos, make demo)."""
+import collections
+
+import pytest
+
+from remem_vla_ros.experiments.memory_demo import DEMO_SEED
+from remem_vla_ros.sim.tasks import make_episode
+from remem_vla_ros.sim.tasks.balanced import balanced_seeds
+
+
+def _start_pads(seeds):
+    return [make_episode('spatial', s).info['start_pad'] for s in seeds]
+
+
+def test_the_spatial_demo_starts_once_on_every_pad():
+    # Consecutive seeds would start three times on one pad (200000-200002 all middle), and a
+    # demo that always returns to one pad cannot show that the policy remembers.
+    assert _start_pads(range(DEMO_SEED, DEMO_SEED + 3)) == ['middle'] * 3
+    seeds = balanced_seeds('spatial', 3, DEMO_SEED)
+    assert sorted(_start_pads(seeds)) == ['left', 'middle', 'right']
+    assert seeds[0] == DEMO_SEED and all(s >= DEMO_SEED for s in seeds)
+
+
+def test_answers_take_turns_and_no_seed_repeats():
+    seeds = balanced_seeds('spatial', 7, DEMO_SEED)
+    pads = _start_pads(seeds)
+    assert len(set(seeds)) == 7
+    assert pads[:3] == pads[3:6] and pads[6] == pads[0]
+    assert seeds == balanced_seeds('spatial', 7, DEMO_SEED)            # deterministic
+
+
+def test_demos_from_seed_0_get_every_pad_equally_often():
+    # Consecutive seeds 0-41 are uneven (the module docstring's 19/11/10 over 0-39).
+    assert collections.Counter(_start_pads(range(40))) == {'right': 19, 'middle': 11, 'left': 10}
+    seeds = balanced_seeds('spatial', 42)
+    assert collections.Counter(_start_pads(seeds)) == {'right': 14, 'middle': 14, 'left': 14}
+    assert len(set(seeds)) == 42 and min(seeds) == 0
+
+
+def test_more_episodes_than_the_window_still_get_distinct_seeds():
+    seeds = balanced_seeds('spatial', 5, DEMO_SEED, window=2)
+    assert len(set(seeds)) == 5 and min(seeds) == DEMO_SEED
+
+
+def test_a_negative_count_is_refused():
+    with pytest.raises(ValueError, match='episodes must be >= 0'):
+        balanced_seeds('spatial', -1)
