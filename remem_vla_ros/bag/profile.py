@@ -20,7 +20,8 @@ import yaml
 
 TIME_SOURCES = ('header', 'receive')
 STALE_POLICIES = ('cut', 'drop', 'fail')
-IMAGE_FORMATS = ('jpeg', 'png')
+IMAGE_FORMATS = ('jpeg', 'png')    # how frames are stored (data/image_codec.py)
+DEFAULT_IMAGE_FORMAT = 'jpeg'       # 6x smaller than PNG and fast to decode; PNG is lossless
 
 
 class ProfileError(ValueError):
@@ -61,7 +62,7 @@ class BagProfile:
     episode_marker_topic: str | None = None  # each message there starts a new episode
     fps: float = 10.0
     image_size: int = 256                   # square output side
-    image_format: str = 'jpeg'
+    image_format: str = DEFAULT_IMAGE_FORMAT
     jpeg_quality: int = 95
     time_source: str = 'header'
     on_stale: str = 'cut'

@@ -34,6 +34,7 @@ others and the summary names the failures); 2 bad command line.
 
 
 def build_parser(prog: str = 'bag2dataset') -> argparse.ArgumentParser:
+    from remem_vla_ros.bag.profile import IMAGE_FORMATS, STALE_POLICIES, TIME_SOURCES
     p = argparse.ArgumentParser(prog=prog, description=DESCRIPTION, epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument('bags', nargs='*', metavar='BAG', help='bag directories, .mcap/.db3 files, '
@@ -52,10 +53,10 @@ def build_parser(prog: str = 'bag2dataset') -> argparse.ArgumentParser:
     p.add_argument('--gripper-topic', metavar='TOPIC', help='gripper command topic '
                    '(Float64MultiArray/Float64) instead of a joint')
     p.add_argument('--image-size', type=int, help='square output side, px (default 256)')
-    p.add_argument('--image-format', choices=('jpeg', 'png'), help='stored encoding')
-    p.add_argument('--time-source', choices=('header', 'receive'), help='message time: '
+    p.add_argument('--image-format', choices=IMAGE_FORMATS, help='stored encoding')
+    p.add_argument('--time-source', choices=TIME_SOURCES, help='message time: '
                    'header stamp (default) or bag receive time')
-    p.add_argument('--on-stale', choices=('cut', 'drop', 'fail'), help='stale stretches')
+    p.add_argument('--on-stale', choices=STALE_POLICIES, help='stale stretches')
     p.add_argument('--keep-going', action='store_true', help='convert the other bags when '
                    'one fails, and list failures in the summary')
     p.add_argument('--append', action='store_true', help='add episodes to an existing --out')

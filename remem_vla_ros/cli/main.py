@@ -143,7 +143,8 @@ def _gen_demos(args: argparse.Namespace) -> int:
     perturbation = _perturbation(args, 'gen-demos', can_perturb=args.mode == 'fast')
     if perturbation is False:
         return 2
-    if args.image_format != 'jpeg' and args.mode != 'fast':
+    from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT
+    if args.image_format != DEFAULT_IMAGE_FORMAT and args.mode != 'fast':
         print('remem-vla gen-demos: --image-format is for --mode fast; --mode ros records '
               'raw sensor_msgs/Image, and bag2dataset --image-format picks how they are '
               'stored', file=sys.stderr)
@@ -334,6 +335,7 @@ def _docs(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from remem_vla_ros.sim.tasks import task_options_help, TASKS    # numpy only
     from remem_vla_ros.training.pretrain_config import PretrainConfig    # stdlib only
+    from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT, IMAGE_FORMATS    # yaml only
     options_help = 'Options per task: ' + '; '.join(task_options_help().splitlines())
 
     def add_task_options(command: argparse.ArgumentParser) -> None:
@@ -475,7 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_argument('--mode', default='ros', choices=('ros', 'fast'),
                        help='ros: through the real nodes in real time (default); fast: the '
                        'same core classes on a simulated clock')
-    demos.add_argument('--image-format', default='jpeg', choices=('jpeg', 'png'),
+    demos.add_argument('--image-format', default=DEFAULT_IMAGE_FORMAT, choices=IMAGE_FORMATS,
                        help='--mode fast: the cameras as JPEG q95 (default) or lossless PNG '
                        'CompressedImage; convert PNG bags with bag2dataset --image-format png '
                        'to train on the exact frames evaluation renders')
@@ -552,7 +554,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help='follow each executed chunk N policy ticks in every evaluation '
                                '(policy_node\'s execute_ticks; default: its default, 1)')
     add_perturb_options(ablation, 'the demos')
-    ablation.add_argument('--image-format', default='jpeg', choices=('jpeg', 'png'),
+    ablation.add_argument('--image-format', default=DEFAULT_IMAGE_FORMAT, choices=IMAGE_FORMATS,
                           help='camera frames of the demos and the dataset: jpeg (q95, the '
                           'default) or png (lossless, the frames evaluation renders)')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')

@@ -27,6 +27,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT
+
 VARIANTS: dict[str, dict[str, Any]] = {
     'dual': {},                                            # the paper's full model
     'none': {'memory.levels': 'none'},                     # no recurrent queries
@@ -58,11 +60,12 @@ def _as_record(perturbation) -> dict[str, Any] | None:
 
 
 def record(out: Path, tasks: list[str], demos: int, progress: bool,
-           perturbation=None, image_format: str = 'jpeg') -> None:
+           perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT) -> None:
     from remem_vla_ros.sim.fast_demos import record_demos
     for task in tasks:
         path = out / 'bags' / task
         if _stage(path):
+            # A recording from before done.json named its format was JPEG.
             recorded = json.loads((path / 'done.json').read_text()).get('image_format', 'jpeg')
             if recorded != image_format:
                 raise ValueError(f'{path} holds {recorded} demos, not {image_format}: give '
@@ -80,7 +83,8 @@ def record(out: Path, tasks: list[str], demos: int, progress: bool,
                      'perturbation': _as_record(perturbation), 'image_format': image_format})
 
 
-def convert(out: Path, tasks: list[str], progress: bool, image_format: str = 'jpeg') -> Path:
+def convert(out: Path, tasks: list[str], progress: bool,
+            image_format: str = DEFAULT_IMAGE_FORMAT) -> Path:
     """:param image_format: how the dataset stores frames; 'png' keeps PNG demos lossless."""
     from remem_vla_ros.bag.converter import convert as bag2dataset
     from remem_vla_ros.bag.profile import load_profile
@@ -200,7 +204,7 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> N
 def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
         progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
-        perturbation=None, image_format: str = 'jpeg') -> dict[str, Any]:
+        perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT) -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its

@@ -27,6 +27,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT, IMAGE_FORMATS
 from remem_vla_ros.data.image_codec import encode
 from remem_vla_ros.sim.evaluation import Outcome, run_episode
 from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbation, Perturbations
@@ -37,7 +38,6 @@ from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
 CAMERA_HZ = 30.0
 CAMERA_LATENCY_S = 0.03
 JPEG_QUALITY = 95
-IMAGE_FORMATS = ('jpeg', 'png')
 CAMERA_TOPICS = {'wrist': '/wrist_camera/color/image_raw',
                  'third_person': '/third_person_camera/color/image_raw'}
 GRIPPER_JOINT = 'robotiq_85_left_knuckle_joint'
@@ -47,7 +47,7 @@ START_NS = 1_700_000_000_000_000_000
 class _BagEvents:
     """What a recorder would have received, as (receive ns, topic, msgtype, message)."""
 
-    def __init__(self, typestore, image_format: str = 'jpeg') -> None:
+    def __init__(self, typestore, image_format: str = DEFAULT_IMAGE_FORMAT) -> None:
         self.types = typestore.types
         self.image_format = image_format
         self.events: list[tuple[int, str, str, Any]] = []
@@ -82,7 +82,7 @@ class _BagEvents:
 def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None = None,
                 kinematics: UR5Kinematics | None = None,
                 perturbation: Perturbation | None = None,
-                image_format: str = 'jpeg') -> dict[str, Any]:
+                image_format: str = DEFAULT_IMAGE_FORMAT) -> dict[str, Any]:
     """One expert episode as an MCAP bag at ``path``. :return: its summary (success, cause).
 
     :param perturbation: knock the expert off its path (sim/perturbation.py). That can make
@@ -133,7 +133,7 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
 def record_demos(task: str, seeds: Sequence[int], out: Path,
                  options: dict[str, Any] | None = None, progress: bool = True,
                  perturbation: Perturbation | None = None,
-                 image_format: str = 'jpeg') -> list[dict[str, Any]]:
+                 image_format: str = DEFAULT_IMAGE_FORMAT) -> list[dict[str, Any]]:
     """One demo per seed into ``out``/episode_NNNN, in order; a summary in
     ``out``/gen_demos.json (the same shape as gen-demos'). ``perturbation``: perturbed demos;
     ``image_format``: as in record_demo."""
