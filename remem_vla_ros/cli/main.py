@@ -229,7 +229,7 @@ def _ablation(args: argparse.Namespace) -> int:
                       args.eval_episodes, args.ros_episodes, args.train_option,
                       progress=not args.no_progress, backbone_steps=args.backbone_steps,
                       execute_ticks=args.execute_ticks, perturbation=perturbation,
-                      image_format=args.image_format)
+                      image_format=args.image_format, balanced=args.balanced)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -557,6 +557,9 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument('--image-format', default=DEFAULT_IMAGE_FORMAT, choices=IMAGE_FORMATS,
                           help='camera frames of the demos and the dataset: jpeg (q95, the '
                           'default) or png (lossless, the frames evaluation renders)')
+    ablation.add_argument('--balanced', action='store_true',
+                          help='demo seeds in turns over each task\'s answers, as gen-demos '
+                          '--balanced: every answer gets as many demos')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
 

@@ -59,28 +59,42 @@ def _as_record(perturbation) -> dict[str, Any] | None:
     return None if perturbation is None else dataclasses.asdict(perturbation)
 
 
+def _seed_kind(balanced: bool) -> str:
+    return 'balanced' if balanced else 'consecutive-seed'
+
+
 def record(out: Path, tasks: list[str], demos: int, progress: bool,
-           perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT) -> None:
+           perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
+           balanced: bool = False) -> None:
+    """:param balanced: seeds in turns over the task's answers (sim/tasks/balanced.py), not
+    0, 1, 2, ..."""
     from remem_vla_ros.sim.fast_demos import record_demos
+    from remem_vla_ros.sim.tasks.balanced import balanced_seeds
     for task in tasks:
         path = out / 'bags' / task
         if _stage(path):
-            # A recording from before done.json named its format was JPEG.
-            recorded = json.loads((path / 'done.json').read_text()).get('image_format', 'jpeg')
+            done = json.loads((path / 'done.json').read_text())
+            # A recording from before done.json named these was JPEG, consecutive seeds.
+            recorded = done.get('image_format', 'jpeg')
             if recorded != image_format:
                 raise ValueError(f'{path} holds {recorded} demos, not {image_format}: give '
                                  f'another --out')
+            if done.get('balanced', False) != balanced:
+                raise ValueError(f'{path} holds {_seed_kind(not balanced)} demos, not '
+                                 f'{_seed_kind(balanced)} ones: give another --out')
             continue
         if path.exists():                    # an interrupted recording: start it over
             shutil.rmtree(path)
         start = time.monotonic()
-        results = record_demos(task, range(demos), path, progress=progress,
+        seeds = balanced_seeds(task, demos) if balanced else range(demos)
+        results = record_demos(task, seeds, path, progress=progress,
                                perturbation=perturbation, image_format=image_format)
         failed = [r for r in results if not r['success']]
         if failed:
             raise RuntimeError(f'the {task} expert failed {len(failed)} demos: {failed[:3]}')
         _done(path, {'demos': demos, 'seconds': round(time.monotonic() - start, 1),
-                     'perturbation': _as_record(perturbation), 'image_format': image_format})
+                     'perturbation': _as_record(perturbation), 'image_format': image_format,
+                     'balanced': balanced})
 
 
 def convert(out: Path, tasks: list[str], progress: bool,
@@ -204,7 +218,8 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> N
 def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
         progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
-        perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT) -> dict[str, Any]:
+        perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
+        balanced: bool = False) -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
@@ -212,6 +227,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     :param perturbation: record perturbed demos (sim/perturbation.py), or None for plain ones.
     :param image_format: the demos' camera frames and the dataset's, 'jpeg' or 'png'
         (lossless: the frames evaluation renders; sim/fast_demos.py).
+    :param balanced: demos whose seeds take turns over each task's answers (as many demos
+        start on every spatial pad; sim/tasks/balanced.py), not consecutive seeds.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -219,7 +236,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     if unknown:
         raise ValueError(f'unknown variant(s) {unknown}; known: {list(VARIANTS)}')
     started = time.monotonic()
-    record(out, tasks, demos, progress, perturbation, image_format)
+    record(out, tasks, demos, progress, perturbation, image_format, balanced)
     dataset = convert(out, tasks, progress, image_format)
     backbone = pretrain_backbone(out, dataset, backbone_steps, progress)
     if backbone is not None:
@@ -243,7 +260,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'execute_ticks': execute_ticks,
                'perturbation': _as_record(perturbation), 'image_format': image_format,
-               'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
+               'balanced': balanced, 'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),
                'machine': f'{platform.machine()}, {platform.processor() or "cpu"}, '

@@ -17,7 +17,7 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
             '1', '--ros-episodes', '0', '--train-option', 'batch_size=2',
             '--train-option', 'model.action_head.sample_steps=2', '--backbone-steps', '3',
             '--execute-ticks', '2', '--perturb-rate', '0.5', '--image-format', 'png',
-            '--no-progress']
+            '--balanced', '--no-progress']
     assert main(args) == 0
     summary = json.loads((tmp_path / 'x/results.json').read_text())
     fast = summary['results']['fast']
@@ -27,6 +27,7 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     assert summary['execute_ticks'] == 2 and fast['dual']['temporal']['execute_ticks'] == 2
     demos = json.loads((tmp_path / 'x/bags/visual/gen_demos.json').read_text())
     assert summary['perturbation']['rate_hz'] == 0.5 and 'perturbations' in demos[0]
+    assert summary['balanced']        # what the seeds are: the next test
     # The frames were recorded and stored lossless, as asked.
     stored = next(LeRobotDataset(tmp_path / 'x/dataset').frames(0, decode=False))
     assert summary['image_format'] == 'png'
@@ -48,10 +49,31 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     before = (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns
     assert main(args) == 0
     assert (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns == before
-    # The same directory with JPEG asked for is refused, not mixed.
+    # The same directory with JPEG or consecutive seeds asked for is refused, not mixed.
     jpeg = [a for a in args if a not in ('--image-format', 'png')]
     assert main(jpeg) == 1
     assert 'holds png demos, not jpeg' in capsys.readouterr().err
+    assert main([a for a in args if a != '--balanced']) == 1
+    assert 'holds balanced demos, not consecutive-seed ones' in capsys.readouterr().err
+
+
+def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monkeypatch):
+    from remem_vla_ros.experiments import ablation
+    from remem_vla_ros.sim import fast_demos
+
+    asked = {}
+
+    def record_demos(task, seeds, path, **kwargs):
+        asked[task] = list(seeds)
+        path.mkdir(parents=True)
+        return [{'success': True}]
+
+    monkeypatch.setattr(fast_demos, 'record_demos', record_demos)
+    ablation.record(tmp_path / 'a', ['spatial'], 3, progress=False, balanced=True)
+    ablation.record(tmp_path / 'b', ['temporal'], 3, progress=False)
+    # Seeds 0-2 start on the right, middle, right pads; 11 is the first left start.
+    assert asked == {'spatial': [0, 1, 11], 'temporal': [0, 1, 2]}
+    assert json.loads((tmp_path / 'a/bags/spatial/done.json').read_text())['balanced']
 
 
 @pytest.mark.parametrize('flags, message', [
