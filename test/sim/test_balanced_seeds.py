@@ -32,7 +32,7 @@ def test_answers_take_turns_and_no_seed_repeats():
 
 
 def test_demos_from_seed_0_get_every_pad_equally_often():
-    # Consecutive seeds 0-41 are uneven (the module docstring's 19/11/10 over 0-39).
+    # Consecutive seeds are uneven: 0-39 start 19 right, 11 middle, 10 left.
     assert collections.Counter(_start_pads(range(40))) == {'right': 19, 'middle': 11, 'left': 10}
     seeds = balanced_seeds('spatial', 42)
     assert collections.Counter(_start_pads(seeds)) == {'right': 14, 'middle': 14, 'left': 14}
