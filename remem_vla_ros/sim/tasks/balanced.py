@@ -4,8 +4,9 @@
 
 A task's answer is what its expert decides from memory (spatial: the pad the block goes back
 to). Consecutive seeds draw the answers unevenly: seeds 0-39 start the spatial block 19 times
-on the right pad, 11 on the middle and 10 on the left, and a policy trained on them learns the
-common answer best. A demo of three consecutive seeds can even show one answer three times
+on the right pad, 11 on the middle and 10 on the left, so a policy trained on them sees the
+common answer most (on spatial, evening this out did not change the success rate: BENCHMARKS.md,
+"twelfth attempt"). A demo of three consecutive seeds can even show one answer three times
 (200000-200002 all start on the middle pad). Balanced seeds give every answer its turn.
 """
 from __future__ import annotations
@@ -18,9 +19,9 @@ def balanced_seeds(task: str, episodes: int, first: int = 0,
     """``episodes`` distinct seeds from ``first`` on that take turns over the task's answers,
     in the order the answers first appear; each answer's seeds in increasing order.
 
-    It looks at max(window, 3 * episodes) seeds, so an answer that is rarer than one in three
-    can run out, and then the others fill its turns. A task whose answers rarely repeat (a
-    release time) gets consecutive seeds.
+    It looks at max(window, 3 * episodes) seeds. An answer drawn less than a third as often
+    as an even share runs out there, and then the others fill its turns. A task whose answers
+    rarely repeat (a release time) gets consecutive seeds.
     """
     from remem_vla_ros.sim.tasks import REGISTRY, make_episode
 
