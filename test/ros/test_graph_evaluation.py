@@ -7,7 +7,7 @@ import json
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.sim.evaluation import evaluate
+from remem_vla_ros.sim.evaluation import POLICY_HZ, evaluate
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -22,8 +22,11 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     outcome = result['outcomes'][0]
     # A random policy near HOME touches nothing in 3 s; the scene said so on ~/task_state.
     assert outcome['success'] is False and outcome['cause'] == 'no coloured block touched'
-    # policy_node drove it: about 10 chunks a second (DDS may drop one at the edges).
-    assert 20 <= outcome['policy_chunks'] <= 32
+    # policy_node drove it: a chunk per tick, never above 10 Hz (DDS may add one at the edges),
+    # and ticking all along. The lower bound is 2 Hz, not 10: on a loaded 2-core CI machine the
+    # tiny checkpoint's tick (its 20 DDIM steps beside the scene and the arm) was seen at 4 Hz.
+    duration = outcome['duration_s']
+    assert 2.0 * duration <= outcome['policy_chunks'] <= POLICY_HZ * duration + 2
     assert result['chance'] == pytest.approx(1 / 3, abs=1e-4)
     assert (tmp_path / 'ros.png').stat().st_size > 0
 

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from remem_vla_ros.cli.main import main
+from remem_vla_ros.sim.evaluation import POLICY_HZ
 from remem_vla_ros.sim.tasks.balanced import balanced_seeds
 from tiny_checkpoint import tiny_checkpoint
 
@@ -19,7 +20,12 @@ def test_the_demo_runs_the_closed_loop_and_writes_plot_and_strips(tmp_path, caps
     assert 'visual: 0% success over 1 episode(s) (chance 33%); no coloured block touched' \
         in printed
     result = json.loads((tmp_path / 'demo/demo.json').read_text())['visual']
-    assert result['mode'] == 'ros' and result['outcomes'][0]['policy_chunks'] > 80
+    assert result['mode'] == 'ros'
+    # policy_node ticked all along: at least 2 chunks a second (10 is the target; a loaded 2-core
+    # CI machine was seen at 4), never more than 10 (DDS may add one at the edges).
+    outcome = result['outcomes'][0]
+    assert 2.0 * outcome['duration_s'] <= outcome['policy_chunks'] \
+        <= POLICY_HZ * outcome['duration_s'] + 2
     assert (tmp_path / 'demo/demo.png').stat().st_size > 0
     assert (tmp_path / 'demo/strips/visual_200000.png').stat().st_size > 0
 

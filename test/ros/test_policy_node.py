@@ -21,6 +21,8 @@ from remem_vla_ros.ros.graph import call_service, wait_for_service
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
 
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+# Chunks to look through after a reset for the fresh episode's first one (see the reset test).
+AFTER_RESET = 10
 CAMERAS = ('/wrist_camera/color/image_raw', '/third_person_camera/color/image_raw')
 MAX_VELOCITY, MAX_ACCELERATION = 1.0, 2.0
 
@@ -68,6 +70,7 @@ class Rig:
         node.create_subscription(JointState, '/joint_states',
                                  lambda m: self.states.append(np.array(m.position[:6])), 100)
         self.diag = {}
+        self.steps = []         # policy_node's episode_step, every diagnostics message
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.reset = node.create_client(Trigger, '/policy_node/reset_episode')
         self.enable = node.create_client(SetBool, '/policy_node/enable')
@@ -84,6 +87,14 @@ class Rig:
     def _on_diagnostics(self, msg):
         for status in msg.status:
             self.diag[status.name] = {kv.key: kv.value for kv in status.values}
+            if status.name == 'policy_node: policy' and 'episode_step' in self.diag[status.name]:
+                self.steps.append(int(self.diag[status.name]['episode_step']))
+
+    def step_restarted(self, since):
+        """Whether the episode step went down in a diagnostics message after ``since`` (an index
+        into ``steps``): within an episode it only grows."""
+        after = self.steps[max(since - 1, 0):]
+        return any(b < a for a, b in zip(after, after[1:]))
 
     def policy(self, key, default=None):
         return self.diag.get('policy_node: policy', {}).get(key, default)
@@ -140,14 +151,18 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     assert rig.policy('instruction') == 'follow'            # the checkpoint's only task
     first_chunk = rig.chunks[0]
     count = len(rig.chunks)
+    steps = len(rig.steps)
     instruction = ros.node.create_publisher(String, '/policy_node/instruction', 10)
     instruction.publish(String(data='follow'))   # the next episode's (same: same chunks)
     assert call_service(ros.executor, rig.reset, Trigger.Request()).success
-    # A tick that finished just before the reset may still be in flight: look at the next 3.
-    rig.wait(lambda: len(rig.chunks) >= count + 3, 'chunks after the reset')
-    assert any(np.allclose(c, first_chunk, atol=1e-6) for c in rig.chunks[count:count + 3])
+    # Chunks published before the reset may still be on their way to this process (on a loaded
+    # 2-core CI machine more than 3 were), so look at the next AFTER_RESET. Only a fresh memory
+    # gives the first chunk again: from step 1 on the memory makes every chunk differ.
+    rig.wait(lambda: len(rig.chunks) >= count + AFTER_RESET, 'chunks after the reset')
+    assert any(np.allclose(c, first_chunk, atol=1e-6)
+               for c in rig.chunks[count:count + AFTER_RESET])
     assert not np.allclose(rig.chunks[count - 1], first_chunk, atol=1e-6)
-    rig.wait(lambda: int(rig.policy('episode_step', 99)) < 5, 'the step restarting')
+    rig.wait(lambda: rig.step_restarted(steps), 'the step restarting')
 
     # The noise seed is read at every reset: another seed, another first chunk. A seed out of
     # range is refused and changes nothing.
@@ -163,14 +178,17 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     assert set_seed(7)
     count = len(rig.chunks)
     assert call_service(ros.executor, rig.reset, Trigger.Request()).success
-    rig.wait(lambda: len(rig.chunks) >= count + 3, 'chunks after the reset with seed 7')
-    assert not any(np.allclose(c, first_chunk, atol=1e-6) for c in rig.chunks[count:count + 3])
+    rig.wait(lambda: len(rig.chunks) >= count + AFTER_RESET, 'chunks after the reset, seed 7')
+    assert not any(np.allclose(c, first_chunk, atol=1e-6)
+                   for c in rig.chunks[count:count + AFTER_RESET])
     assert set_seed(0)
     count = len(rig.chunks)
+    steps = len(rig.steps)
     assert call_service(ros.executor, rig.reset, Trigger.Request()).success
-    rig.wait(lambda: len(rig.chunks) >= count + 3, 'chunks after the reset with seed 0')
-    assert any(np.allclose(c, first_chunk, atol=1e-6) for c in rig.chunks[count:count + 3])
-    rig.wait(lambda: int(rig.policy('episode_step', 99)) < 5, 'the step restarting')
+    rig.wait(lambda: len(rig.chunks) >= count + AFTER_RESET, 'chunks after the reset, seed 0')
+    assert any(np.allclose(c, first_chunk, atol=1e-6)
+               for c in rig.chunks[count:count + AFTER_RESET])
+    rig.wait(lambda: rig.step_restarted(steps), 'the step restarting')
 
     # Stale cameras: hold, no forward (the step stops), nothing but one braking trajectory.
     rig.publishing = False
