@@ -18,9 +18,12 @@ def _demo(args: argparse.Namespace) -> int:
     from remem_vla_ros.experiments.memory_demo import run_demo
     if not _execute_ticks_valid(args, 'demo'):
         return 2
+    if not _ddim_steps_valid(args, 'demo'):
+        return 2
     try:
         results = run_demo(args.checkpoint, args.tasks, Path(args.out), args.episodes,
-                           progress=not args.no_progress, execute_ticks=args.execute_ticks)
+                           progress=not args.no_progress, execute_ticks=args.execute_ticks,
+                           ddim_steps=args.ddim_steps)
     except FileNotFoundError as error:
         print(f'remem-vla demo: {error}', file=sys.stderr)
         return 2
@@ -85,6 +88,26 @@ def _execute_ticks_valid(args: argparse.Namespace, command: str) -> bool:
     """--execute-ticks is unset or >= 1 (reported if not)."""
     if args.execute_ticks is not None and args.execute_ticks < 1:
         print(f'remem-vla {command}: --execute-ticks must be >= 1, got {args.execute_ticks}',
+              file=sys.stderr)
+        return False
+    return True
+
+
+def _ddim_steps_valid(args: argparse.Namespace, command: str) -> bool:
+    """--ddim-steps is unset, or in [1, the checkpoint's DDPM timesteps] (reported if not):
+    checked here, before policy_node would refuse it in a graph that then never ticks."""
+    if args.ddim_steps is None:
+        return True
+    limit = None
+    if args.checkpoint:
+        from remem_vla_ros.model.checkpoint import CheckpointError, read_info
+        try:
+            limit = read_info(args.checkpoint).config.action_head.train_steps
+        except (CheckpointError, OSError):
+            pass            # a missing or bad checkpoint is reported where it is loaded
+    if args.ddim_steps < 1 or (limit is not None and args.ddim_steps > limit):
+        bound = f'[1, {limit}] (the checkpoint\'s DDPM timesteps)' if limit else '>= 1'
+        print(f'remem-vla {command}: --ddim-steps must be in {bound}, got {args.ddim_steps}',
               file=sys.stderr)
         return False
     return True
@@ -194,7 +217,7 @@ def _eval(args: argparse.Namespace) -> int:
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
-    if not _execute_ticks_valid(args, 'eval'):
+    if not _execute_ticks_valid(args, 'eval') or not _ddim_steps_valid(args, 'eval'):
         return 2
     options = _task_options(args, 'eval')
     if options is None:
@@ -205,7 +228,7 @@ def _eval(args: argparse.Namespace) -> int:
         run = evaluate
     result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
                  progress=not args.no_progress, max_duration_s=args.max_duration,
-                 execute_ticks=args.execute_ticks)
+                 execute_ticks=args.execute_ticks, ddim_steps=args.ddim_steps)
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + '\n')
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
@@ -367,6 +390,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument('--execute-ticks', type=int, metavar='N', default=ticks,
                       help='ticks each chunk is followed before the next replaces it '
                       f'(policy_node\'s execute_ticks; default {ticks})')
+    demo.add_argument('--ddim-steps', type=int, metavar='N',
+                      help='DDIM steps per action chunk (policy_node\'s ddim_steps; default: '
+                      'the checkpoint\'s). Fewer steps tick faster (BENCHMARKS.md)')
     demo.add_argument('--out', default='demo', help='output directory (demo)')
     demo.add_argument('--no-progress', action='store_true', help='no progress bars')
     demo.set_defaults(func=_demo)
@@ -513,6 +539,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument('--execute-ticks', type=int, metavar='N',
                           help='ticks each chunk is followed before the next replaces it '
                           '(policy_node\'s execute_ticks; default: its default)')
+    evaluate.add_argument('--ddim-steps', type=int, metavar='N',
+                          help='DDIM steps per action chunk (policy_node\'s ddim_steps; '
+                          'default: the checkpoint\'s)')
     evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
     add_task_options(evaluate)
     evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '

@@ -27,8 +27,10 @@ DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's eva
 
 
 def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
-             progress: bool = True, execute_ticks: int | None = None) -> dict[str, Any]:
-    """:param execute_ticks: policy_node's execute_ticks (None: its default)."""
+             progress: bool = True, execute_ticks: int | None = None,
+             ddim_steps: int | None = None) -> dict[str, Any]:
+    """:param execute_ticks: policy_node's execute_ticks (None: its default).
+    :param ddim_steps: policy_node's ddim_steps (None: its default, the checkpoint's)."""
     from remem_vla_ros.ros.graph_evaluation import evaluate_ros, policy_parameters
     from remem_vla_ros.ros.sim_graph import SimGraph
     from remem_vla_ros.sim.tasks.balanced import balanced_seeds
@@ -40,7 +42,7 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     with SimGraph(tasks[0], log_dir=out / 'logs', checkpoint=checkpoint,
-                  policy_parameters=policy_parameters(execute_ticks)) as graph:
+                  policy_parameters=policy_parameters(execute_ticks, ddim_steps)) as graph:
         for task in tasks:
             result = evaluate_ros(task, episodes, 'checkpoint', checkpoint=checkpoint,
                                   progress=progress, strips=out / 'strips', graph=graph,

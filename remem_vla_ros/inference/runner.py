@@ -41,7 +41,13 @@ class PolicyRunner:
         self.device = torch.device(device)
         self.policy, self.info = load_checkpoint(checkpoint, str(self.device))
         self.checkpoint = Path(checkpoint)
-        self.ddim_steps = ddim_steps or self.policy.config.action_head.sample_steps
+        head = self.policy.config.action_head
+        # More steps than DDPM timesteps would make the DDIM stride 0: every step at t = 0.
+        if not 0 <= ddim_steps <= head.train_steps:
+            raise ValueError(f'ddim_steps must be in [1, {head.train_steps}] (the checkpoint\'s '
+                             f'DDPM timesteps), or 0 for its own {head.sample_steps}; got '
+                             f'{ddim_steps}')
+        self.ddim_steps = ddim_steps or head.sample_steps
         self.seed = seed
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         # Cameras were cropped and resized to this square when the dataset was made; live

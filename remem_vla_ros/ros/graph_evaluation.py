@@ -55,9 +55,11 @@ class _Filmstrip:
         write_strip(path, self.frames, title)
 
 
-def policy_parameters(execute_ticks: int | None) -> dict[str, Any]:
-    """policy_node's parameters for a graph started here (None: its default execute_ticks)."""
-    return {} if execute_ticks is None else {'execute_ticks': execute_ticks}
+def policy_parameters(execute_ticks: int | None,
+                      ddim_steps: int | None = None) -> dict[str, Any]:
+    """policy_node's parameters for a graph started here (None: the node's default)."""
+    given = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps}
+    return {name: value for name, value in given.items() if value is not None}
 
 
 def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
@@ -65,17 +67,21 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  progress: bool = True, max_duration_s: float | None = None,
                  log_dir: Path | None = None, strips: Path | None = None,
                  graph: SimGraph | None = None, execute_ticks: int | None = None,
-                 seeds: list[int] | None = None) -> dict[str, Any]:
+                 seeds: list[int] | None = None,
+                 ddim_steps: int | None = None) -> dict[str, Any]:
     """:param strips: write an image strip of each episode's third-person view here.
     :param graph: a running SimGraph to use (its policy_node if it has one), e.g. to run
         several tasks on one set of processes; None starts one for these episodes.
     :param execute_ticks: policy_node's execute_ticks for a graph started here (None: its
         default).
+    :param ddim_steps: policy_node's ddim_steps for a graph started here (None: its default,
+        the checkpoint's).
     :param seeds: the episodes' seeds (``episodes`` of them); None: ``seed``, ``seed + 1``, ..."""
     if seeds is not None and len(seeds) != episodes:
         raise ValueError(f'{len(seeds)} seeds for {episodes} episodes')
     if graph is None:
-        with SimGraph(task, log_dir=log_dir, policy_parameters=policy_parameters(execute_ticks),
+        with SimGraph(task, log_dir=log_dir,
+                      policy_parameters=policy_parameters(execute_ticks, ddim_steps),
                       checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
             return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
                                 max_duration_s, log_dir, strips, graph, seeds=seeds)

@@ -228,15 +228,19 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
 def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
              options: dict[str, Any] | None = None, checkpoint: str | None = None,
              progress: bool = True, max_duration_s: float | None = None,
-             execute_ticks: int | None = None) -> dict[str, Any]:
-    """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result."""
+             execute_ticks: int | None = None,
+             ddim_steps: int | None = None) -> dict[str, Any]:
+    """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result.
+
+    :param ddim_steps: checkpoint policies: DDIM steps per chunk (None: the checkpoint's), as
+        policy_node's ddim_steps sets them."""
     from tqdm import tqdm
 
     kinematics = UR5Kinematics()
     runner = None
     if policy == 'checkpoint':
         from remem_vla_ros.inference.runner import PolicyRunner
-        runner = PolicyRunner(checkpoint)
+        runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps or 0)
     outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics, max_duration_s,
                             execute_ticks=execute_ticks)
                 for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress)]

@@ -36,7 +36,7 @@ def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
     assert 'no checkpoint at' in capsys.readouterr().err
 
 
-def test_the_demo_hands_execute_ticks_to_policy_node_and_its_seeds_to_the_episodes(
+def test_the_demo_hands_execute_and_ddim_steps_to_policy_node_and_its_seeds_to_the_episodes(
         tmp_path, monkeypatch):
     """policy_node still publishes a chunk every tick (memory sees every frame), so the
     closed loop above cannot tell: the graph's policy_node parameters are checked here."""
@@ -65,8 +65,12 @@ def test_the_demo_hands_execute_ticks_to_policy_node_and_its_seeds_to_the_episod
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'a', episodes=3,
                          execute_ticks=15)
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'b')
-    assert started == [{'execute_ticks': 15}, {}]
-    assert seeds == [balanced_seeds('spatial', 3, memory_demo.DEMO_SEED), [memory_demo.DEMO_SEED]]
+    assert main(['demo', '--checkpoint', str(checkpoint), '--episodes', '1', '--ddim-steps', '5',
+                 '--out', str(tmp_path / 'c'), '--no-progress']) == 0
+    assert started == [{'execute_ticks': 15}, {},
+                       {'execute_ticks': memory_demo.DEFAULT_EXECUTE_TICKS, 'ddim_steps': 5}]
+    assert seeds == [balanced_seeds('spatial', 3, memory_demo.DEMO_SEED),
+                     [memory_demo.DEMO_SEED], [memory_demo.DEMO_SEED]]
 
 
 def test_seeds_that_do_not_match_the_episodes_are_refused_before_anything_starts():
@@ -80,4 +84,15 @@ def test_execute_ticks_below_one_is_refused_before_anything_starts(tmp_path, cap
     assert main(['demo', '--checkpoint', str(checkpoint), '--execute-ticks', '0', '--out',
                  str(tmp_path / 'demo')]) == 2
     assert '--execute-ticks must be >= 1, got 0' in capsys.readouterr().err
+    assert not (tmp_path / 'demo').exists()
+
+
+@pytest.mark.parametrize('steps,bound', [('0', '[1, 100]'), ('101', '[1, 100]')])
+def test_ddim_steps_outside_the_checkpoints_timesteps_are_refused_before_anything_starts(
+        tmp_path, capsys, steps, bound):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['demo', '--checkpoint', str(checkpoint), '--ddim-steps', steps, '--out',
+                 str(tmp_path / 'demo')]) == 2
+    assert f'--ddim-steps must be in {bound} (the checkpoint\'s DDPM timesteps), got {steps}' \
+        in capsys.readouterr().err
     assert not (tmp_path / 'demo').exists()

@@ -263,6 +263,7 @@ def test_a_checkpoint_for_other_joints_is_refused(launch, tmp_path):
     ("cameras.names:=['left', 'right']", 'do not match the checkpoint'),
     ('rate_hz:=30.0', "differs from the checkpoint's fps"),
     ('execute_ticks:=500', 'is longer than the checkpoint'),
+    ('ddim_steps:=500', "the checkpoint's DDPM timesteps"),
     ('checkpoint:=/nonexistent', 'not a checkpoint'),
 ])
 def test_startup_validation_exits_with_one_message(launch, checkpoint, param, message):

@@ -89,6 +89,32 @@ def test_each_episode_draws_its_own_noise_and_a_seed_replays_exactly(tmp_path):
     assert not np.allclose(chunks[100000][0], chunks[100006][0])
 
 
+def test_ddim_steps_reach_the_sampler_and_bad_ones_are_refused(tmp_path, capsys, monkeypatch):
+    from remem_vla_ros.inference.runner import PolicyRunner
+    from remem_vla_ros.model.diffusion import NoiseSchedule
+    checkpoint = str(tiny_checkpoint(tmp_path / 'ckpt'))     # 100 DDPM timesteps, samples 2
+    used = []
+    sample = NoiseSchedule.sample
+
+    def spy(self, *args, **kwargs):
+        used.append(kwargs['steps'] if 'steps' in kwargs else args[2])
+        return sample(self, *args, **kwargs)
+
+    monkeypatch.setattr(NoiseSchedule, 'sample', spy)
+    command = ['eval', '--checkpoint', checkpoint, '--task', 'spatial', '--episodes', '1',
+               '--max-duration', '0.25', '--no-progress']
+    assert main(command + ['--ddim-steps', '7']) == 0
+    assert main(command) == 0
+    assert used == [7, 7, 7, 2, 2, 2]           # three ticks in 0.25 s at 10 Hz, each run
+    for steps in ('0', '101'):
+        assert main(command + ['--ddim-steps', steps, '--json', str(tmp_path / 'r.json')]) == 2
+        assert f'--ddim-steps must be in [1, 100] (the checkpoint\'s DDPM timesteps), got ' \
+            f'{steps}' in capsys.readouterr().err
+        assert not (tmp_path / 'r.json').exists()
+    with pytest.raises(ValueError, match=r'ddim_steps must be in \[1, 100\]'):
+        PolicyRunner(checkpoint, ddim_steps=101)
+
+
 @pytest.fixture(scope='module')
 def kinematics():
     return UR5Kinematics()
