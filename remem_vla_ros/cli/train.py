@@ -20,6 +20,7 @@ overrides (key=value, any field of the preset; model.* overrides the model prese
   model.memory.levels=frame model.memory.propagation=ema_anchor model.image_head.enabled=false
   start_slots=4 start_frames=10   extra slots that walk only episodes' first frames
   keyframe_weight=10              action-loss weight where the arm rests before a move
+  keyframe_follow=15              ... and on the first 15 frames of that move
   stagger_slots=false             all slots start their first episode together (default: slot i
                                   first walks a lead-in of i/B of an episode, so the slots' phases
                                   stay spread over episodes of one length)

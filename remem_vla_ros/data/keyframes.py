@@ -40,9 +40,23 @@ def departure_keyframes(state: np.ndarray, action: np.ndarray, chunk_size: int,
 
 
 def keyframe_weights(state: np.ndarray, action: np.ndarray, chunk_size: int,
-                     weight: float) -> np.ndarray:
-    """(T,) float32 action-loss weights: ``weight`` at departure keyframes, 1 elsewhere."""
+                     weight: float, follow: int = 0) -> np.ndarray:
+    """(T,) float32 action-loss weights: ``weight`` at departure keyframes and at the ``follow``
+    frames after each, 1 elsewhere.
+
+    Why ``follow``: the chunk the policy starts a move with decides where the move goes, and a
+    closed loop keeps following its own motion from there, so the first moments of the move
+    are decision frames too, though the arm is no longer at rest. An offline fine-tune of the
+    connector and head that weighted the rest frames and the first 1.5 s of the return made
+    the return pad certain for two of three pads where the rest frames alone had not
+    (BENCHMARKS.md, "twelfth attempt"; a full training run with it: "thirteenth").
+    """
     if weight < 1:
         raise ValueError(f'keyframe weight must be >= 1 (1: uniform), got {weight}')
+    if follow < 0:
+        raise ValueError(f'keyframe follow must be >= 0 frames, got {follow}')
     keys = departure_keyframes(state, action, chunk_size)
-    return np.where(keys, np.float32(weight), np.float32(1.0)).astype(np.float32)
+    weighted = keys.copy()
+    for lag in range(1, min(follow, len(keys) - 1) + 1):
+        weighted[lag:] |= keys[:-lag]
+    return np.where(weighted, np.float32(weight), np.float32(1.0)).astype(np.float32)

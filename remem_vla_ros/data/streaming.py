@@ -68,6 +68,7 @@ class StreamConfig:
     prefetch_workers: int = 2
     prefetch_frames: int = 4
     keyframe_weight: float = 1.0     # action-loss weight of departure keyframes (1: uniform)
+    keyframe_follow: int = 0         # frames after each keyframe that get its weight too
     start_slots: int = 0             # extra slots that walk only episodes' first frames
     start_frames: int = 10           # how many first frames a start slot walks
     stagger: bool = True             # slot i first walks a lead-in of i * L / B frames
@@ -137,7 +138,7 @@ class SlotStreamer:
 
     def _weights(self, data: EpisodeData) -> np.ndarray:
         return keyframe_weights(data.state, data.action, self.config.chunk_size,
-                                self.config.keyframe_weight)
+                                self.config.keyframe_weight, self.config.keyframe_follow)
 
     def _read(self, slot: _Slot, episode: int) -> tuple[EpisodeData, np.ndarray]:
         """The episode and its per-frame action-loss weights."""

@@ -38,6 +38,8 @@ class TrainConfig:
     weight_decay: float = 0.01
     grad_clip: float = 1.0
     keyframe_weight: float = 1.0         # action-loss weight of departure keyframes (1: uniform)
+    keyframe_follow: int = 0             # frames after each keyframe weighted as it is (the
+                                         # move's start, data/keyframes.py); 0: keyframes only
     start_slots: int = 0                 # extra slots walking only episodes' first frames
     start_frames: int = 10               # first frames a start slot walks (1 s at 10 Hz)
     stagger_slots: bool = True           # slot i first walks i/B of an episode: phases spread
@@ -68,6 +70,8 @@ class TrainConfig:
         check(0 < self.lr_min <= self.lr, f'need 0 < lr_min <= lr, got {self.lr_min}, {self.lr}')
         check(self.keyframe_weight >= 1,
               f'keyframe_weight must be >= 1 (1: uniform), got {self.keyframe_weight}')
+        check(self.keyframe_follow >= 0,
+              f'keyframe_follow must be >= 0 frames, got {self.keyframe_follow}')
         check(self.replay_frames >= 0,
               f'replay_frames must be >= 0 (0: off), got {self.replay_frames}')
         check(math.isfinite(self.image_noise) and self.image_noise >= 0,

@@ -155,7 +155,8 @@ class Trainer:
                 seed=config.seed, rank=self.world.rank, world_size=self.world.size,
                 prefetch_workers=config.prefetch_workers,
                 prefetch_frames=config.prefetch_frames,
-                keyframe_weight=config.keyframe_weight, start_slots=config.start_slots,
+                keyframe_weight=config.keyframe_weight, keyframe_follow=config.keyframe_follow,
+                start_slots=config.start_slots,
                 start_frames=config.start_frames, stagger=config.stagger_slots))
         except StreamError as error:
             raise TrainError(str(error)) from None

@@ -39,9 +39,23 @@ def test_weights_are_the_weight_at_keyframes_and_one_elsewhere():
     assert np.all(keyframe_weights(state, action, 10, weight=1.0) == 1.0)
 
 
+def test_follow_weights_the_first_frames_of_the_move_too():
+    state, action = rest_move_rest()
+    w = keyframe_weights(state, action, 10, weight=4.0, follow=5)
+    # Keyframes 2-9, then the move's first 5 frames (10-14); the rest of the move and the final
+    # rest keep weight 1.
+    assert np.flatnonzero(w == 4.0).tolist() == list(range(2, 15))
+    assert set(w[15:]) | set(w[:2]) == {1.0}
+    # A follow longer than the episode weights everything after the first keyframe, no more.
+    assert np.flatnonzero(keyframe_weights(state, action, 10, 4.0, follow=500) == 4.0).tolist() \
+        == list(range(2, 50))
+
+
 def test_bad_inputs_are_clear_errors():
     state, action = rest_move_rest()
     with pytest.raises(ValueError, match='must be >= 1'):
         keyframe_weights(state, action, 10, weight=0.5)
+    with pytest.raises(ValueError, match='follow must be >= 0 frames, got -1'):
+        keyframe_weights(state, action, 10, weight=2.0, follow=-1)
     with pytest.raises(ValueError, match='50 frames, action 49'):
         departure_keyframes(state, action[:-1], 10)

@@ -92,6 +92,13 @@ def test_loss_weights_are_the_episodes_keyframe_weights_at_the_served_frame(data
     served = [float(s.next_batch()['loss_weight'][0]) for _ in range(data.length)]
     assert served == expected.tolist()
     s.close()
+    s = stream(dataset, slots=1, keyframe_weight=5.0, keyframe_follow=3)
+    followed = keyframe_weights(data.state, data.action, 4, 5.0, follow=3)
+    assert (followed == 5.0).sum() > (expected == 5.0).sum()      # the move's start, too
+    expected = followed
+    served = [float(s.next_batch()['loss_weight'][0]) for _ in range(data.length)]
+    assert served == expected.tolist()
+    s.close()
 
 
 def test_start_slots_walk_only_first_frames_and_resume_draws_the_same(dataset):

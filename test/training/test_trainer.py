@@ -42,6 +42,8 @@ def test_overrides_parse_and_typos_suggest():
         load_train_config('config/train/tiny.yaml', ['model.memory.levels=all'])
     with pytest.raises(TrainConfigError, match='keyframe_weight must be >= 1'):
         load_train_config('config/train/tiny.yaml', ['keyframe_weight=0.5'])
+    with pytest.raises(TrainConfigError, match='keyframe_follow must be >= 0 frames, got -2'):
+        load_train_config('config/train/tiny.yaml', ['keyframe_follow=-2'])
     with pytest.raises(TrainConfigError, match='need start_slots >= 0'):
         load_train_config('config/train/tiny.yaml', ['start_slots=-1'])
 
