@@ -73,11 +73,19 @@ def launch(request: pytest.FixtureRequest, tmp_path: Path):
         return process
 
     yield start
+    unclean = []
     for process in started:
-        process.stop()
+        # A node still running is stopped with SIGINT, as ros2 launch does: it must exit 0
+        # without a traceback (rclpy's shutdown races; node_main.py). Nodes a test killed or
+        # that exited by design are the test's business.
+        was_running = process.running()
+        code = process.stop()
+        if was_running and (code != 0 or 'Traceback' in process.log()):
+            unclean.append(f'{process.name} (exit {code})')
     failed = any(getattr(getattr(request.node, f'report_{when}', None), 'failed', False)
                  for when in ('setup', 'call'))
-    if failed:
+    if failed or unclean:
         for process in started:
             print(f'----- log of {process.name} (pid {process.pid}) -----')
             print(process.log()[-8000:])
+    assert not unclean, f'not a clean shutdown on SIGINT: {", ".join(unclean)}'

@@ -200,8 +200,14 @@ class MockArmNode(Node):
                 state = self._arm.step(stamp.nanoseconds * 1e-9)
                 self._cycles += 1
             stamp_msg = stamp.to_msg()
-            self._joint_states.publish(joint_state_msg(state, stamp_msg))
-            self._tool0_pose.publish(tool0_pose_msg(state, stamp_msg, 'base_link'))
+            try:
+                self._joint_states.publish(joint_state_msg(state, stamp_msg))
+                self._tool0_pose.publish(tool0_pose_msg(state, stamp_msg, 'base_link'))
+            except RuntimeError:
+                if self.context.ok():
+                    raise
+                return      # SIGINT shut the context down before destroy_node stopped us
+
             deadline += self._period
             delay = deadline - time.monotonic()
             if delay > 0:

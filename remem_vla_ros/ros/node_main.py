@@ -32,6 +32,12 @@ def run_node(name: str, make_node: Callable[[], Node], startup_errors: tuple[typ
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's SIGINT handler shuts the context down under the spinning executor; one that
+        # is building its wait set right then raises RCLError instead of returning
+        # (ros2/rclpy#398, ros2/ros2cli#854). With the context down that is a clean shutdown.
+        if node.context.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

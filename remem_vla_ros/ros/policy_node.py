@@ -375,6 +375,8 @@ class PolicyNode(Node):
             try:
                 self._tick()
             except Exception as error:  # a tick must never kill the loop silently
+                if not self.context.ok():
+                    return      # SIGINT shut the context down: nothing left to publish to
                 self.get_logger().error(f'tick failed, holding: {error!r}')
                 with self.lock:
                     held = self.controller.hold(time.monotonic(), 'tick_failed')
