@@ -378,7 +378,8 @@ def build_parser() -> argparse.ArgumentParser:
                     'the memory tasks in real time, print success per task, and write '
                     'OUT/demo.png and an image strip per episode in OUT/strips/. The defaults '
                     'are those of the committed checkpoint (its RECIPE.md): the tasks it was '
-                    'trained on and the execute_ticks it was evaluated with.')
+                    'trained on, the execute_ticks it was evaluated with, and 5 DDIM steps '
+                    '(a 10 Hz tick on 2 CPU cores).')
     demo.add_argument('--checkpoint', default=memory_demo.DEFAULT_CHECKPOINT,
                       help=f'checkpoint directory (default {memory_demo.DEFAULT_CHECKPOINT})')
     demo.add_argument('--tasks', nargs='+', default=list(memory_demo.DEFAULT_TASKS),
@@ -390,9 +391,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument('--execute-ticks', type=int, metavar='N', default=ticks,
                       help='ticks each chunk is followed before the next replaces it '
                       f'(policy_node\'s execute_ticks; default {ticks})')
-    demo.add_argument('--ddim-steps', type=int, metavar='N',
-                      help='DDIM steps per action chunk (policy_node\'s ddim_steps; default: '
-                      'the checkpoint\'s). Fewer steps tick faster (BENCHMARKS.md)')
+    steps = memory_demo.DEFAULT_DDIM_STEPS
+    demo.add_argument('--ddim-steps', type=int, metavar='N', default=steps,
+                      help=f'DDIM steps per action chunk (policy_node\'s ddim_steps; default '
+                      f'{steps}, where the committed checkpoint ticks at 10 Hz on 2 CPU cores)')
     demo.add_argument('--out', default='demo', help='output directory (demo)')
     demo.add_argument('--no-progress', action='store_true', help='no progress bars')
     demo.set_defaults(func=_demo)

@@ -23,6 +23,10 @@ DEFAULT_CHECKPOINT = 'checkpoints/tiny-memory-dual'
 DEFAULT_TASKS = ('spatial',)
 DEFAULT_EPISODES = 3
 DEFAULT_EXECUTE_TICKS = 15
+# 5 DDIM steps, not the checkpoint's 20: its tick then fits 10 Hz on a 2-core CPU (the memory
+# clock it was trained on), and in fast mode it scored no worse (33 of 60 against 27 of 60;
+# BENCHMARKS.md, "thirteenth attempt").
+DEFAULT_DDIM_STEPS = 5
 DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's evaluation used
 
 

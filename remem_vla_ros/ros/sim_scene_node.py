@@ -2,7 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """sim_scene_node: the simulated table's cameras and task logic around the mock arm.
 
-- subscribes /joint_states (the mock arm's, gripper joint included);
+- subscribes /joint_states (the mock arm's, gripper joint included) and steps the world's
+  rules (grasp, press, push, touch) on every message, by its stamps: at the arm's 125 Hz, as
+  fast mode does, and not only at the render rate, where a press shorter than a frame was lost;
 - publishes both cameras (sensor_msgs/Image rgb8, 256x256) at ``rate_hz`` on the topics the
   policy node and bag2dataset expect by default, and ``~/task_state`` (std_msgs/String, JSON:
   task, seed, instruction, success, object state) at the same rate;
@@ -14,10 +16,8 @@ from __future__ import annotations
 
 import json
 import threading
-import time
 from typing import Any
 
-import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import String
@@ -83,8 +83,7 @@ class SimSceneNode(Node):
         self.scene = Scene(UR5Kinematics(values['urdf_path'] or None), values['task'],
                            values['seed'], parse_options(values['task_options']),
                            values['gripper.closed_threshold_rad'])
-        self.joints: tuple[np.ndarray, float] | None = None
-        self.last_step = time.monotonic()
+        self.last_stamp: float | None = None       # of the /joint_states the world last saw
         # Reliable, as realsense2_camera publishes: compatible with best-effort subscribers
         # (policy_node's sensor-data QoS) and reliable ones (ros2 bag record, tools).
         self.publishers_ = {
@@ -92,7 +91,8 @@ class SimSceneNode(Node):
             'third_person': self.create_publisher(Image, values['cameras.third_person_topic'],
                                                   5)}
         self.state_pub = self.create_publisher(String, '~/task_state', 10)
-        self.create_subscription(JointState, values['joint_states_topic'], self._on_joints, 10)
+        # Deep enough for a render's worth of 125 Hz joint states: each one is a world step.
+        self.create_subscription(JointState, values['joint_states_topic'], self._on_joints, 50)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_timer(1.0 / values['rate_hz'], self._on_timer)
         self.get_logger().info(f'{NODE_NAME}: task {values["task"]}, seed {values["seed"]}, '
@@ -100,15 +100,17 @@ class SimSceneNode(Node):
 
     def _on_joints(self, msg: JointState) -> None:
         joints = joints_from_msg(msg, UR_JOINT_NAMES, self.values['gripper.joint_name'])
-        if joints is not None:
-            self.joints = joints
+        if joints is None:
+            return
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        # The world's clock runs on the arm's stamps; one out of order does not run it back.
+        dt = 0.0 if self.last_stamp is None else max(stamp - self.last_stamp, 0.0)
+        with self.lock:
+            self.scene.update(*joints, dt)
+        self.last_stamp = max(stamp, self.last_stamp or stamp)
 
     def _on_timer(self) -> None:
-        now = time.monotonic()
         with self.lock:
-            if self.joints is not None:
-                self.scene.update(*self.joints, now - self.last_step)
-            self.last_step = now
             frames = self.scene.frames()
             state = self.scene.state()
         stamp = self.get_clock().now().to_msg()

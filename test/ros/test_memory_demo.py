@@ -65,12 +65,15 @@ def test_the_demo_hands_execute_and_ddim_steps_to_policy_node_and_its_seeds_to_t
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'a', episodes=3,
                          execute_ticks=15)
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'b')
-    assert main(['demo', '--checkpoint', str(checkpoint), '--episodes', '1', '--ddim-steps', '5',
-                 '--out', str(tmp_path / 'c'), '--no-progress']) == 0
+    for extra in ([], ['--ddim-steps', '7']):
+        assert main(['demo', '--checkpoint', str(checkpoint), '--episodes', '1', *extra,
+                     '--out', str(tmp_path / 'c'), '--no-progress']) == 0
+    ticks = memory_demo.DEFAULT_EXECUTE_TICKS
     assert started == [{'execute_ticks': 15}, {},
-                       {'execute_ticks': memory_demo.DEFAULT_EXECUTE_TICKS, 'ddim_steps': 5}]
-    assert seeds == [balanced_seeds('spatial', 3, memory_demo.DEMO_SEED),
-                     [memory_demo.DEMO_SEED], [memory_demo.DEMO_SEED]]
+                       {'execute_ticks': ticks, 'ddim_steps': memory_demo.DEFAULT_DDIM_STEPS},
+                       {'execute_ticks': ticks, 'ddim_steps': 7}]
+    assert seeds == [balanced_seeds('spatial', 3, memory_demo.DEMO_SEED)] + \
+        [[memory_demo.DEMO_SEED]] * 3
 
 
 def test_seeds_that_do_not_match_the_episodes_are_refused_before_anything_starts():

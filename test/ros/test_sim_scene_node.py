@@ -8,11 +8,14 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
+from sensor_msgs.msg import JointState
 
 from remem_vla_ros.ros.conversions import trajectory_msg_from_command
 from remem_vla_ros.ros.graph import call_service, wait_for_service, wait_for_subscribers
+from remem_vla_ros.sim.tasks.spatial import BUTTON_XY
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
-from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
+from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
+from remem_vla_ros.sim.world import tool_position_for
 
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
 
@@ -50,6 +53,35 @@ def test_cameras_follow_the_arm_and_reset_starts_an_episode(ros, launch):
     wait_for_service(ros.executor, reset)
     response = call_service(ros.executor, reset, Trigger.Request())
     assert response.success and 'put the block back' in response.message
+
+
+def test_a_press_shorter_than_a_camera_frame_counts(ros, launch):
+    """The world's rules run on every /joint_states message (the arm's 125 Hz, as in fast
+    mode), not at the render rate: one 8 ms dip of the tip onto the button, between two
+    renders a second apart, is a press."""
+    launch('sim_scene_node', '--ros-args', '-p', 'rate_hz:=1.0')
+    kinematics = UR5Kinematics()
+    rotation, _ = kinematics.tool0_transform(HOME)                  # tool pointing down
+    down = kinematics.inverse(tool_position_for(np.array([*BUTTON_XY, 0.01]), rotation),
+                              rotation, HOME)
+    states = []
+    ros.node.create_subscription(String, '/sim_scene_node/task_state',
+                                 lambda m: states.append(json.loads(m.data)), 10)
+    joints = ros.node.create_publisher(JointState, '/joint_states', 50)
+    wait_for_subscribers(ros.executor, joints)
+    ros.spin_until(lambda: states, 30, 'task state')
+    now = ros.node.get_clock().now().nanoseconds
+    for k, q in enumerate((HOME, HOME, down, HOME, HOME)):
+        msg = JointState(name=[*UR_JOINT_NAMES, 'robotiq_85_left_knuckle_joint'],
+                         position=[*map(float, q), 0.0])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now + k * 8_000_000,
+                                                                1_000_000_000)
+        joints.publish(msg)
+    count = len(states)
+    ros.spin_until(lambda: len(states) > count + 1, 30, 'task state after the dip')
+    assert states[-1]['buttons'] == {'button': 1}
+    # The world's clock ran on the messages' stamps: 4 steps of 8 ms.
+    assert abs(states[-1]['time_s'] - states[count - 1]['time_s'] - 0.032) < 1e-3
 
 
 def test_a_bad_task_option_stops_the_node(launch):
