@@ -207,7 +207,6 @@ class MockArmNode(Node):
                 if self.context.ok():
                     raise
                 return      # SIGINT shut the context down before destroy_node stopped us
-
             deadline += self._period
             delay = deadline - time.monotonic()
             if delay > 0:
