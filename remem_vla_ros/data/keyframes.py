@@ -49,7 +49,9 @@ def keyframe_weights(state: np.ndarray, action: np.ndarray, chunk_size: int,
     are decision frames too, though the arm is no longer at rest. An offline fine-tune of the
     connector and head that weighted the rest frames and the first 1.5 s of the return made
     the return pad certain for two of three pads where the rest frames alone had not
-    (BENCHMARKS.md, "twelfth attempt"; a full training run with it: "thirteenth").
+    (BENCHMARKS.md, "twelfth attempt"). A full training run with ``follow=15`` did worse,
+    though: 6 of 30 against 11 of 30, and 8 first picks lost ("thirteenth attempt"). It stays
+    an option (default 0) so that the result can be reproduced.
     """
     if weight < 1:
         raise ValueError(f'keyframe weight must be >= 1 (1: uniform), got {weight}')
