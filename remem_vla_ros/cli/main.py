@@ -98,15 +98,16 @@ def _ddim_steps_valid(args: argparse.Namespace, command: str) -> bool:
     checked here, before policy_node would refuse it in a graph that then never ticks."""
     if args.ddim_steps is None:
         return True
-    limit = None
+    head = None
     if args.checkpoint:
         from remem_vla_ros.model.checkpoint import CheckpointError, read_info
         try:
-            limit = read_info(args.checkpoint).config.action_head.train_steps
+            head = read_info(args.checkpoint).config.action_head
         except (CheckpointError, OSError):
             pass            # a missing or bad checkpoint is reported where it is loaded
-    if args.ddim_steps < 1 or (limit is not None and args.ddim_steps > limit):
-        bound = f'[1, {limit}] (the checkpoint\'s DDPM timesteps)' if limit else '>= 1'
+    if not (head.fits_ddim_steps(args.ddim_steps) if head else args.ddim_steps >= 1):
+        bound = f'[1, {head.train_steps}] (the checkpoint\'s DDPM timesteps)' if head \
+            else '>= 1'
         print(f'remem-vla {command}: --ddim-steps must be in {bound}, got {args.ddim_steps}',
               file=sys.stderr)
         return False

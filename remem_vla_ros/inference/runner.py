@@ -42,8 +42,7 @@ class PolicyRunner:
         self.policy, self.info = load_checkpoint(checkpoint, str(self.device))
         self.checkpoint = Path(checkpoint)
         head = self.policy.config.action_head
-        # More steps than DDPM timesteps would make the DDIM stride 0: every step at t = 0.
-        if not 0 <= ddim_steps <= head.train_steps:
+        if ddim_steps != 0 and not head.fits_ddim_steps(ddim_steps):
             raise ValueError(f'ddim_steps must be in [1, {head.train_steps}] (the checkpoint\'s '
                              f'DDPM timesteps), or 0 for its own {head.sample_steps}; got '
                              f'{ddim_steps}')

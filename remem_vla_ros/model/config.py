@@ -184,9 +184,15 @@ class ActionHeadConfig:
         _check(self.noise_samples >= 1, 'action_head.noise_samples must be >= 1')
         _check(self.prediction in ('epsilon', 'sample'),
                f"action_head.prediction must be 'epsilon' or 'sample', got {self.prediction!r}")
-        _check(1 <= self.sample_steps <= self.train_steps,
+        _check(self.fits_ddim_steps(self.sample_steps),
                f'action_head.sample_steps must be in [1, train_steps={self.train_steps}], got '
                f'{self.sample_steps}')
+
+    def fits_ddim_steps(self, steps: int) -> bool:
+        """DDIM can take ``steps`` over this head's DDPM timesteps: more would make its stride
+        0 (every step at t = 0). The one rule for sample_steps, policy_node's ddim_steps and
+        the CLI's --ddim-steps."""
+        return 1 <= steps <= self.train_steps
 
 
 @dataclass(frozen=True)
