@@ -7,6 +7,8 @@
     model chunk (K, 7) --> finite? -- no --> hold, the tick's memory update is rolled back
     still executing a chunk younger than execute_ticks? -- yes --> keep it (the model ran:
         memory saw the frame), gripper from that chunk's row for this tick
+    the chunk on the observation's clock: actions at their times after the observation (the
+        forward pass took some), a relative chunk anchored at the command then
     first target near the commanded state? -- no --> reject the chunk, hold
     clamp targets to the URDF limits (counted) --> ruckig from the last commanded state (from
         the measured joints when the arm is far from that command: it is not executing it)
@@ -31,6 +33,11 @@ from remem_vla_ros.control.smoothing import (JointMotion, SmoothingConfig, Smoot
                                              Trajectory, brake, smooth)
 
 
+# A chunk's actions due sooner than this after the trajectory starts are dropped (the start
+# state bridges to the next): the late part of a chunk is in the past by then.
+MIN_AHEAD_S = 1e-3
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     fps: float = 10.0                 # the checkpoint's frame clock = the tick rate
@@ -53,6 +60,10 @@ class ControllerConfig:
     # same lag in the demos.
     relative_joints: int = 0
     rebase_relative: bool = True
+    # Keep the chunk on the observation's clock when the model's time is known (``clock``):
+    # actions at their times after the observation, a relative chunk anchored at the command
+    # then. False: as if observed when the trajectory starts.
+    compensate_latency: bool = True
 
     def __post_init__(self) -> None:
         if self.execute_ticks < 1:
@@ -111,7 +122,8 @@ class PolicyController:
         self.counters: Counter[str] = Counter()
         self.measured: np.ndarray | None = None     # the last tick's, if fresh
 
-    def commanded_motion(self, now: float, measured: np.ndarray | None) -> JointMotion | None:
+    def commanded_motion(self, now: float, measured: np.ndarray | None, count: bool = True
+                         ) -> JointMotion | None:
         """Where the last published trajectory has the arm now (at rest at its end); at rest
         at the measured positions when nothing was published yet, or when the arm is further
         than ``max_tracking_error_rad`` from that command. Then it is not executing it (the
@@ -123,7 +135,7 @@ class PolicyController:
             if measured is None or np.max(np.abs(motion.q - np.asarray(measured))) <= \
                     self.config.safety.max_tracking_error_rad:
                 return motion
-            self.counters['tracking_lost'] += 1
+            self.counters['tracking_lost'] += count
         return None if measured is None else JointMotion.at_rest(measured)
 
     def _moving(self, now: float) -> bool:
@@ -166,10 +178,26 @@ class PolicyController:
             return held
         if self._count_followed_tick():
             return self._follow(result, now)
+        observed = now
         if self.clock is not None:
             now = self.clock()
+        # The chunk was decided on what the tick observed: its action k is the state (k + 1) /
+        # fps after that, and a relative chunk's motion counts from the command then. The
+        # trajectory starts `late` s after it (the forward pass, on a real clock), so it keeps
+        # those times and that anchor: started as if observed now, every chunk ran `late`
+        # behind and a relative one overshot by the command's motion meanwhile (measured: the
+        # press missed, BENCHMARKS.md fourteenth attempt).
+        late = max(now - observed, 0.0) if self.config.compensate_latency else 0.0
         start = self.commanded_motion(now, inputs.joint_positions)
-        targets, outside = clamp_to_limits(self._anchored(chunk[:, :6], start.q,
+        anchor = self.commanded_motion(observed, inputs.joint_positions, count=False).q \
+            if late else start.q
+        action_t = (np.arange(len(chunk)) + 1) / self.config.fps - late
+        ahead = action_t > MIN_AHEAD_S
+        if not ahead.any():
+            held = self.hold(now, f'late:{late:.3f}s')
+            held.chunk = chunk
+            return held
+        targets, outside = clamp_to_limits(self._anchored(chunk[ahead, :6], anchor,
                                                           inputs.joint_positions),
                                            self.config.safety)
         self.counters['clamped'] += outside
@@ -181,7 +209,7 @@ class PolicyController:
             return held
         began = time.perf_counter()
         # Action k is the state one frame after it (bag2dataset: action at t = state at t+1).
-        reference_t = np.concatenate([[0.0], (np.arange(len(targets)) + 1) / self.config.fps])
+        reference_t = np.concatenate([[0.0], action_t[ahead]])
         reference_q = np.concatenate([start.q[None], targets])
         try:
             trajectory = smooth(reference_t, reference_q, start, self.config.smoothing)

@@ -116,4 +116,18 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
             film.write(Path(strips) / f'{task}_{episode_seed}.png',
                        f'{task} seed {episode_seed}: '
                        f'{"success" if final["success"] else final["cause"]}')
-    return summarize(task, policy if policy != 'checkpoint' else checkpoint, 'ros', outcomes)
+    result = summarize(task, policy if policy != 'checkpoint' else checkpoint, 'ros', outcomes)
+    if policy == 'checkpoint':
+        result['policy_timing'] = policy_timing(graph.policy_diagnostics)
+    return result
+
+
+# What the real clock did to the policy, from policy_node's /diagnostics (over its last ticks).
+TIMING_KEYS = ('tick_rate_hz', 'latency_ms_p50', 'latency_ms_p99', 'overruns', 'tick_ms_mean',
+               'forward_ms_mean', 'ddim_ms_mean', 'joint_states_age_ms_mean')
+
+
+def policy_timing(diagnostics: dict[str, str]) -> dict[str, float]:
+    """The timing values of policy_node's latest diagnostics (frame ages included)."""
+    return {k: float(v) for k, v in diagnostics.items()
+            if k in TIMING_KEYS or k.startswith('frame_age_ms.')}

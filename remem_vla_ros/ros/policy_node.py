@@ -124,6 +124,9 @@ PARAMETERS = (
     ParameterSpec('smoothing.first_point_s', 0.1, 'first published point this far ahead: the '
                   'controller bridges to it from its own command (absorbs delivery delay)',
                   min_value=0.0, max_value=1.0),
+    ParameterSpec('smoothing.compensate_latency', True, 'keep each chunk on its observation\'s '
+                  'clock: actions due their times after the tick\'s start, not after the '
+                  'forward pass, and a relative chunk anchored at the command then'),
     ParameterSpec('staleness.camera_max_age_s', 0.2, 'hold when a camera frame is older',
                   min_value=0.001, max_value=10.0),
     ParameterSpec('staleness.joint_states_max_age_s', 0.1, 'hold when joint states are older',
@@ -206,15 +209,20 @@ def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_
 
 
 class _Latest:
-    """The newest message of a stream and when it arrived (monotonic)."""
+    """The newest message of a stream, when it arrived (monotonic: what the staleness gates
+    use) and its header stamp (ROS time, ns; 0 if unstamped: what the frame age reports)."""
 
     def __init__(self) -> None:
         self.value: Any = None
         self.stamp = -math.inf
+        self.header_ns = 0
         self.converted: tuple[Any, np.ndarray] | None = None   # (message, frame) cache
 
-    def set(self, value: Any) -> None:
-        self.value, self.stamp = value, time.monotonic()
+    def set(self, value: Any, header_ns: int | None = None) -> None:
+        if header_ns is None:
+            stamp = value.header.stamp
+            header_ns = stamp.sec * 10**9 + stamp.nanosec
+        self.value, self.stamp, self.header_ns = value, time.monotonic(), header_ns
 
     def age(self, now: float) -> float:
         return now - self.stamp
@@ -261,7 +269,8 @@ class PolicyNode(Node):
             gripper_min_hold_s=values['gripper.command_min_hold_s'],
             execute_ticks=values['execute_ticks'],
             relative_joints=self.runner.relative_joints,
-            rebase_relative=values['rebase_relative_chunks']),
+            rebase_relative=values['rebase_relative_chunks'],
+            compensate_latency=values['smoothing.compensate_latency']),
             self.runner.infer, self.runner.rollback, clock=time.monotonic)
         self.controller.enabled = values['auto_start']
         self.first_point_s = values['smoothing.first_point_s']
@@ -349,6 +358,16 @@ class PolicyNode(Node):
             frames[name] = latest.converted[1]
         return frames, (time.perf_counter() - started) * 1e3
 
+    def _stamp_ages_ms(self) -> dict[str, float]:
+        """How old each input the tick uses is by its header stamp (capture time, where the
+        driver stamps it), in ms: ``frame_age_ms.<camera>`` and ``joint_states_age_ms``.
+        Unstamped inputs are left out."""
+        now_ns = self.get_clock().now().nanoseconds
+        streams = {f'frame_age_ms.{n}': c for n, c in self.cameras.items()}
+        streams['joint_states_age_ms'] = self.joint_state
+        return {key: (now_ns - latest.header_ns) / 1e6 for key, latest in streams.items()
+                if latest.value is not None and latest.header_ns > 0}
+
     def _on_joints(self, msg: JointState) -> None:
         joints = joints_from_msg(msg, self.joints, self.values['gripper.joint_name'])
         if joints is None:
@@ -360,7 +379,8 @@ class PolicyNode(Node):
                                     throttle_duration_sec=5.0)
             return
         gripper = self.gripper_state(gripper_rad)
-        self.joint_state.set((q, gripper))
+        stamp = msg.header.stamp
+        self.joint_state.set((q, gripper), stamp.sec * 10**9 + stamp.nanosec)
 
     def _on_instruction(self, msg: String) -> None:
         self.pending_instruction = msg.data
@@ -398,6 +418,7 @@ class PolicyNode(Node):
         started = time.monotonic()
         self._tick_times.append(started)
         images, conversion_ms = self._frames()
+        stamp_ages = self._stamp_ages_ms()
         ages = {n: c.age(started) for n, c in self.cameras.items()}
         ages['joint_states'] = self.joint_state.age(started)
         joints = self.joint_state.value
@@ -434,7 +455,7 @@ class PolicyNode(Node):
                                'forward_ms': result.forward_ms - result.ddim_ms,
                                'ddim_ms': result.ddim_ms, 'smoothing_ms': result.smoothing_ms,
                                'publish_ms': (time.monotonic() - publish_started) * 1e3,
-                               'tick_ms': elapsed * 1e3})
+                               'tick_ms': elapsed * 1e3, **stamp_ages})
         self.ticks += 1
         if elapsed > 1.0 / self.rate_hz:
             self.overruns += 1
@@ -506,8 +527,9 @@ class PolicyNode(Node):
                   'executed_ticks': counters.get('executed', 0),
                   **{k: v for k, v in counters.items() if k.startswith(('stale.', 'hold.'))}}
         if self.parts:
-            for key in self.parts[0]:
-                values[f'{key}_mean'] = round(float(np.mean([p[key] for p in self.parts])), 3)
+            for key in dict.fromkeys(k for p in self.parts for k in p):
+                values[f'{key}_mean'] = round(float(np.mean(
+                    [p[key] for p in self.parts if key in p])), 3)
         level = DiagnosticStatus.OK if not self.last_hold or self.last_hold == 'disabled' \
             else DiagnosticStatus.WARN
         status = DiagnosticStatus(name=f'{NODE_NAME}: policy', hardware_id='remem_vla',

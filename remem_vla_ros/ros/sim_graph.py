@@ -15,6 +15,7 @@ from pathlib import Path
 import time
 from typing import Any, Callable
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -57,6 +58,7 @@ class SimGraph:
         self.policy_parameters = policy_parameters or {}
         self.states: list[dict] = []
         self.chunks = 0
+        self.policy_diagnostics: dict[str, str] = {}    # policy_node's latest /diagnostics
         self._stack = ExitStack()
 
     def __enter__(self) -> SimGraph:
@@ -104,6 +106,7 @@ class SimGraph:
                                                             '/policy_node/set_parameters')
             node.create_subscription(Float64MultiArray, '/policy_node/action_chunk',
                                      self._on_chunk, 10)
+            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
             clients += [self.policy_reset, self.policy_enable,
                         self.policy_set_parameters]
         try:
@@ -121,6 +124,11 @@ class SimGraph:
 
     def _on_chunk(self, msg: Float64MultiArray) -> None:
         self.chunks += 1
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == 'policy_node: policy':
+                self.policy_diagnostics = {kv.key: kv.value for kv in status.values}
 
     def _first_chunk(self) -> None:
         """Enable the policy once and wait for its first chunk: then its cameras and joint

@@ -64,14 +64,16 @@ class FakeModel:
         self.rollbacks += 1
 
 
-def make(execute_ticks=1, relative_joints=0, rebase_relative=True, **safety):
+def make(execute_ticks=1, relative_joints=0, rebase_relative=True, clock=None,
+         compensate_latency=True, **safety):
     from remem_vla_ros.control.safety import SafetyConfig
     model = FakeModel()
     controller = PolicyController(ControllerConfig(safety=SafetyConfig(**safety),
                                                    smoothing=LIMITS, execute_ticks=execute_ticks,
                                                    relative_joints=relative_joints,
-                                                   rebase_relative=rebase_relative),
-                                  model.infer, model.rollback)
+                                                   rebase_relative=rebase_relative,
+                                                   compensate_latency=compensate_latency),
+                                  model.infer, model.rollback, clock)
     controller.enabled = True
     return controller, model
 
@@ -117,6 +119,69 @@ def test_a_relative_chunk_is_rebased_at_the_commanded_position(relative_joints, 
     chunk = result.chunk[:, :6]
     expected = chunk + (commanded - HOME) if rebased else chunk
     np.testing.assert_allclose(result.trajectory.q[-1], expected[-1], atol=1e-6)
+
+
+class LateClock:
+    """The controller's clock read after the model: ``late`` s after the tick's observation."""
+
+    def __init__(self, late):
+        self.late, self.observed = late, 0.0
+
+    def __call__(self):
+        return self.observed + self.late
+
+
+def spy_on_smoothing(monkeypatch):
+    """The references the controller hands to ruckig, as (times, positions)."""
+    from remem_vla_ros.control import controller as module
+    references = []
+
+    def spy(reference_t, reference_q, start, config):
+        references.append((reference_t.copy(), reference_q.copy()))
+        return smooth(reference_t, reference_q, start, config)
+    monkeypatch.setattr(module, 'smooth', spy)
+    return references
+
+
+@pytest.mark.parametrize('compensate', [True, False])
+def test_a_late_chunk_keeps_the_observations_clock_and_anchor(monkeypatch, compensate):
+    """The forward pass ends 60 ms after the observation. Compensated, action k stays due (k +
+    1) / fps after the observation, so 60 ms less after the trajectory's start, and a
+    relative chunk counts from the command at the observation. Uncompensated, the chunk runs
+    60 ms late and from the command 60 ms on, further along its motion."""
+    late = 0.06
+    clock = LateClock(late)
+    references = spy_on_smoothing(monkeypatch)
+    controller, model = make(relative_joints=6, clock=clock, compensate_latency=compensate)
+    controller.tick(inputs(0.0))
+    clock.observed = 0.3
+    at_observation = controller.commanded_motion(0.3, HOME).q
+    at_start = controller.commanded_motion(0.3 + late, HOME).q
+    assert np.abs(at_start - at_observation).min() > 1e-3       # the arm moved meanwhile
+    result = controller.tick(inputs(0.3, joints=HOME))
+    reference_t, reference_q = references[-1]
+    shift = late if compensate else 0.0
+    np.testing.assert_allclose(reference_t[1:], (np.arange(30) + 1) / 10.0 - shift, atol=1e-12)
+    anchor = at_observation if compensate else at_start
+    np.testing.assert_allclose(reference_q[1:], result.chunk[:, :6] + (anchor - HOME),
+                               atol=1e-9)
+    # The trajectory starts where the arm is commanded when it is published, either way.
+    np.testing.assert_allclose(result.trajectory.start.q, at_start, atol=1e-12)
+
+
+def test_actions_already_past_are_dropped_and_a_chunk_all_past_holds(monkeypatch):
+    references = spy_on_smoothing(monkeypatch)
+    controller, _ = make(clock=LateClock(0.25))
+    result = controller.tick(inputs(0.0))
+    reference_t, _ = references[-1]
+    assert result.hold is None and len(reference_t) == 1 + 28       # actions 0.1, 0.2 gone
+    np.testing.assert_allclose(reference_t[1], 0.3 - 0.25)
+    clock = LateClock(3.5)             # longer than the 3 s chunk: nothing of it is left
+    clock.observed = 0.4
+    controller.clock = clock
+    held = controller.tick(inputs(0.4))
+    assert held.hold.startswith('late') and controller.counters['hold.late'] == 1
+    assert len(references) == 1
 
 
 def test_disabled_publishes_nothing():

@@ -29,6 +29,12 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     assert 2.0 * duration <= outcome['policy_chunks'] <= POLICY_HZ * duration + 2
     assert result['chance'] == pytest.approx(1 / 3, abs=1e-4)
     assert (tmp_path / 'ros.png').stat().st_size > 0
+    # What the real clock did, from policy_node's /diagnostics: the frames sim_scene_node
+    # stamps at their render are younger than the staleness limit when a tick uses them.
+    timing = result['policy_timing']
+    assert timing['tick_rate_hz'] > 0 and timing['tick_ms_mean'] > 0
+    for camera in ('wrist', 'third_person'):
+        assert 0 <= timing[f'frame_age_ms.{camera}_mean'] < 200
 
 
 def test_ros_and_fast_mode_agree_seed_by_seed(tmp_path):

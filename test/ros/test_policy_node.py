@@ -8,6 +8,7 @@ import pytest
 import torch
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.srv import SetParameters
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -24,6 +25,9 @@ HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
 # Chunks to look through after a reset for the fresh episode's first one (see the reset test).
 AFTER_RESET = 10
 CAMERAS = ('/wrist_camera/color/image_raw', '/third_person_camera/color/image_raw')
+# The wrist frames are stamped this long before they are sent (a driver stamping at capture):
+# the frame age on /diagnostics must count from the stamp, not from the arrival.
+WRIST_CAPTURE_LAG_S = 0.4
 MAX_VELOCITY, MAX_ACCELERATION = 1.0, 2.0
 
 
@@ -78,10 +82,11 @@ class Rig:
     def _publish_cameras(self):
         if not self.publishing:
             return
-        for publisher in self.cameras:
+        now = self.ros.node.get_clock().now()
+        for publisher, lag_s in zip(self.cameras, (WRIST_CAPTURE_LAG_S, 0.0)):
             msg = Image(height=64, width=64, encoding='rgb8', step=64 * 3,
                         data=self.image.tobytes())
-            msg.header.stamp = self.ros.node.get_clock().now().to_msg()
+            msg.header.stamp = (now - Duration(seconds=lag_s)).to_msg()
             publisher.publish(msg)
 
     def _on_diagnostics(self, msg):
@@ -143,6 +148,15 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
              'the arm moving along the chunks')
     # Tracking with jerk limits (and braking on a hold) overshoots a little, never far.
     assert np.all(rig.states[-1] - HOME < 0.2)
+    # Input ages by header stamp: the wrist frames were captured WRIST_CAPTURE_LAG_S before
+    # they were sent, the others when sent; at most a camera period (50 ms) plus the delivery
+    # and the tick's own wait on top. Arrival-based ages would put both near 0.
+    rig.wait(lambda: rig.policy('frame_age_ms.wrist_mean') is not None, 'frame ages')
+    wrist = float(rig.policy('frame_age_ms.wrist_mean'))
+    third = float(rig.policy('frame_age_ms.third_person_mean'))
+    assert WRIST_CAPTURE_LAG_S * 1e3 <= wrist < WRIST_CAPTURE_LAG_S * 1e3 + 200
+    assert 0 <= third < 200
+    assert 0 <= float(rig.policy('joint_states_age_ms_mean')) < 200
 
     # Reset: a fresh memory. The step restarts, and with the same images and the reseeded
     # noise the first chunk equals the first chunk of the first episode.
