@@ -215,6 +215,12 @@ def _eval(args: argparse.Namespace) -> int:
         print('remem-vla eval: give --checkpoint DIR, or --policy '
               'expert|memoryless-oracle|expert-chunks', file=sys.stderr)
         return 2
+    if args.command_latency is not None and (args.mode == 'ros' or args.command_latency < 0
+                                             or args.policy not in ('checkpoint',
+                                                                    'expert-chunks')):
+        print('remem-vla eval: --command-latency S >= 0 is for a checkpoint or expert-chunks '
+              'in --mode fast (in ros mode the latency is the real one)', file=sys.stderr)
+        return 2
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
@@ -223,13 +229,15 @@ def _eval(args: argparse.Namespace) -> int:
     options = _task_options(args, 'eval')
     if options is None:
         return 2
+    extra = {}
     if args.mode == 'ros':
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run
     else:
         run = evaluate
+        extra = {'command_latency_s': args.command_latency or 0.0}
     result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
                  progress=not args.no_progress, max_duration_s=args.max_duration,
-                 execute_ticks=args.execute_ticks, ddim_steps=args.ddim_steps)
+                 execute_ticks=args.execute_ticks, ddim_steps=args.ddim_steps, **extra)
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + '\n')
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
@@ -545,6 +553,10 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument('--ddim-steps', type=int, metavar='N',
                           help='DDIM steps per action chunk (policy_node\'s ddim_steps; '
                           'default: the checkpoint\'s)')
+    evaluate.add_argument('--command-latency', type=float, metavar='S',
+                          help='fast mode: each tick\'s commands reach the arm S s after its '
+                          'observation, as policy_node\'s do after its forward pass in real '
+                          'time (see policy_node\'s tick_ms on /diagnostics; default 0)')
     evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
     add_task_options(evaluate)
     evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '

@@ -6,7 +6,8 @@
   rules (grasp, press, push, touch) on every message, by its stamps: at the arm's 125 Hz, as
   fast mode does, and not only at the render rate, where a press shorter than a frame was lost;
 - publishes both cameras (sensor_msgs/Image rgb8, 256x256) at ``rate_hz`` on the topics the
-  policy node and bag2dataset expect by default, and ``~/task_state`` (std_msgs/String, JSON:
+  policy node and bag2dataset expect by default, stamped with the /joint_states stamp of the
+  arm state they show (a camera's capture time), and ``~/task_state`` (std_msgs/String, JSON:
   task, seed, instruction, success, object state) at the same rate;
 - serves ``~/reset`` (std_srvs/Trigger): a new episode of ``task`` with ``seed`` and
   ``task_options`` as they are set now (they can be changed with ``ros2 param set``).
@@ -84,6 +85,7 @@ class SimSceneNode(Node):
                            values['seed'], parse_options(values['task_options']),
                            values['gripper.closed_threshold_rad'])
         self.last_stamp: float | None = None       # of the /joint_states the world last saw
+        self.shown_stamp = None                    # that message's stamp (builtin Time)
         # Reliable, as realsense2_camera publishes: compatible with best-effort subscribers
         # (policy_node's sensor-data QoS) and reliable ones (ros2 bag record, tools).
         self.publishers_ = {
@@ -107,13 +109,19 @@ class SimSceneNode(Node):
         dt = 0.0 if self.last_stamp is None else max(stamp - self.last_stamp, 0.0)
         with self.lock:
             self.scene.update(*joints, dt)
+            if self.last_stamp is None or stamp >= self.last_stamp:
+                self.shown_stamp = msg.header.stamp
         self.last_stamp = max(stamp, self.last_stamp or stamp)
 
     def _on_timer(self) -> None:
         with self.lock:
             frames = self.scene.frames()
             state = self.scene.state()
-        stamp = self.get_clock().now().to_msg()
+            shown = self.shown_stamp
+        # A camera stamps its frame at capture: the time of what it shows. Here that is the
+        # arm's state the world last stepped to, which trails the render when joint states
+        # queue up behind a busy executor.
+        stamp = shown if shown is not None else self.get_clock().now().to_msg()
         for name, rgb in frames.items():
             msg = Image(height=rgb.shape[0], width=rgb.shape[1], encoding='rgb8',
                         is_bigendian=0, step=rgb.shape[1] * 3, data=rgb.tobytes())

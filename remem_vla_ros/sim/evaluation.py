@@ -136,11 +136,15 @@ def trajectory_command(trajectory, first_point_s: float = 0.1) -> TrajectoryComm
 
 
 class _CheckpointPolicy:
-    """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock."""
+    """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock.
+
+    ``latency_s`` > 0 plays policy_node's forward pass in real time: the tick's trajectory and
+    gripper command reach the arm that long after its observation, and the controller's clock
+    (read after the model) says so, as policy_node's does."""
 
     def __init__(self, runner, scene: Scene, duration_s: float,
                  on_tick: Callable[..., None] | None = None,
-                 execute_ticks: int | None = None) -> None:
+                 execute_ticks: int | None = None, latency_s: float = 0.0) -> None:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
@@ -150,14 +154,31 @@ class _CheckpointPolicy:
         given = {} if execute_ticks is None else {'execute_ticks': execute_ticks}
         config = ControllerConfig(fps=runner.info.fps,
                                   relative_joints=runner.relative_joints, **given)
-        self.controller = PolicyController(config, runner.infer, runner.rollback)
+        self.latency_s = latency_s
+        self.observed = 0.0
+        self.controller = PolicyController(
+            config, runner.infer, runner.rollback,
+            clock=(lambda: self.observed + latency_s) if latency_s > 0 else None)
         self.controller.enabled = True
         self.duration = duration_s
         self.on_tick = on_tick
         self.gripper_state = gripper_reading()
+        self.in_flight: list[tuple[float, str, Any]] = []    # (due, kind, command)
 
-    def act(self, t: float, arm: MockArm, state) -> None:
+    def deliver(self, t: float, arm: MockArm) -> None:
+        """Hand the arm the commands due by ``t`` (all of them at once without latency)."""
+        due = [c for c in self.in_flight if c[0] <= t + 1e-9]
+        self.in_flight = [c for c in self.in_flight if c[0] > t + 1e-9]
+        for when, kind, command in due:
+            if kind == 'trajectory':
+                arm.set_trajectory(command, when)
+            else:
+                arm.command_gripper(command)
+
+    def act(self, t: float, state) -> None:
+        """One tick on the arm's ``state``; its commands go in flight (see ``deliver``)."""
         from remem_vla_ros.control.controller import TickInputs
+        self.observed = t
         frames = self.scene.frames()
         gripper = self.gripper_state(float(state.positions[6]))
         result = self.controller.tick(TickInputs(
@@ -166,10 +187,11 @@ class _CheckpointPolicy:
             want_pop=self.on_tick is not None)
         if self.on_tick is not None:
             self.on_tick(t, frames, result, self.runner)
+        due = t + self.latency_s
         if result.trajectory is not None:
-            arm.set_trajectory(trajectory_command(result.trajectory), t)
+            self.in_flight.append((due, 'trajectory', trajectory_command(result.trajectory)))
         if result.gripper is not None:
-            arm.command_gripper([result.gripper])
+            self.in_flight.append((due, 'gripper', [result.gripper]))
 
 
 def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | None = None,
@@ -178,7 +200,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 observer: Callable[[float, Any, Scene], None] | None = None,
                 on_tick: Callable[..., None] | None = None,
                 execute_ticks: int | None = None,
-                perturbations: Perturbations | None = None) -> Outcome:
+                perturbations: Perturbations | None = None,
+                command_latency_s: float = 0.0) -> Outcome:
     """One closed-loop episode in fast mode.
 
     :param observer: called after every control step with (time, the arm's state, the scene),
@@ -189,7 +212,12 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         default).
     :param perturbations: the expert policies: knock the arm off its path at random
         (perturbed demos, sim/perturbation.py).
+    :param command_latency_s: checkpoint policies: each tick's commands reach the arm this
+        long after its observation, as policy_node's do after its forward pass in real time
+        (0: at the observation, as if the model took no time).
     """
+    if command_latency_s < 0:
+        raise ValueError(f'command_latency_s must be >= 0, got {command_latency_s}')
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
     arm = MockArm(MockArmConfig())
@@ -203,7 +231,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         if policy == 'expert-chunks':
             runner = _ExpertChunks(scene, kinematics, options)
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
-            task, seed, options, kinematics), on_tick, execute_ticks)
+            task, seed, options, kinematics), on_tick, execute_ticks, command_latency_s)
     steps = int(actor.duration * CONTROL_HZ)
     # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
     # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).
@@ -216,7 +244,9 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
             if isinstance(actor, _ExpertPolicy):
                 actor.act(t, arm)
             else:
-                actor.act(t, arm, state)
+                actor.act(t, state)
+        if isinstance(actor, _CheckpointPolicy):
+            actor.deliver(t, arm)
         state = arm.step(t)
         scene.update(state.positions[:6], float(state.positions[6]), 1.0 / CONTROL_HZ)
         if observer is not None:
@@ -229,11 +259,13 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
              options: dict[str, Any] | None = None, checkpoint: str | None = None,
              progress: bool = True, max_duration_s: float | None = None,
              execute_ticks: int | None = None,
-             ddim_steps: int | None = None) -> dict[str, Any]:
+             ddim_steps: int | None = None,
+             command_latency_s: float = 0.0) -> dict[str, Any]:
     """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result.
 
     :param ddim_steps: checkpoint policies: DDIM steps per chunk (None: the checkpoint's), as
-        policy_node's ddim_steps sets them."""
+        policy_node's ddim_steps sets them.
+    :param command_latency_s: see ``run_episode``."""
     from tqdm import tqdm
 
     kinematics = UR5Kinematics()
@@ -242,9 +274,12 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
         from remem_vla_ros.inference.runner import PolicyRunner
         runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps or 0)
     outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics, max_duration_s,
-                            execute_ticks=execute_ticks)
+                            execute_ticks=execute_ticks, command_latency_s=command_latency_s)
                 for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress)]
-    return summarize(task, policy if policy != 'checkpoint' else checkpoint, 'fast', outcomes)
+    result = summarize(task, policy if policy != 'checkpoint' else checkpoint, 'fast', outcomes)
+    if command_latency_s:
+        result['command_latency_s'] = command_latency_s
+    return result
 
 
 def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dict[str, Any]:

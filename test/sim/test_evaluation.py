@@ -115,6 +115,44 @@ def test_ddim_steps_reach_the_sampler_and_bad_ones_are_refused(tmp_path, capsys,
         PolicyRunner(checkpoint, ddim_steps=101)
 
 
+def test_commands_reach_the_arm_a_command_latency_after_the_observation():
+    """Fast mode with policy_node's forward pass played in real time: the arm, at rest at home,
+    first moves once the first tick's trajectory arrives, 0.1 s after the observation; with
+    the chunks kept on the observation's clock the expert's chunks still solve the task."""
+    from remem_vla_ros.sim.evaluation import run_episode
+
+    def first_motion(latency):
+        moved = []
+
+        def observer(t, state, scene):
+            if not moved and np.abs(state.positions[:6] - start).max() > 1e-6:
+                moved.append(t)
+        outcome = run_episode('spatial', 100_000, 'expert-chunks', observer=observer,
+                              command_latency_s=latency, execute_ticks=15)
+        return moved[0], outcome
+
+    from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
+    start = MockArm(MockArmConfig()).step(0.0).positions[:6]
+    on_time, outcome = first_motion(0.0)
+    assert on_time < 0.05 and outcome.success
+    late, outcome = first_motion(0.1)
+    assert 0.1 <= late < 0.15
+    assert outcome.success, outcome.cause
+    with pytest.raises(ValueError, match='command_latency_s must be >= 0'):
+        run_episode('spatial', 0, 'expert-chunks', command_latency_s=-0.1)
+
+
+@pytest.mark.parametrize('extra', [['--mode', 'ros'], ['--command-latency', '-0.1'],
+                                   ['--policy', 'expert']])
+def test_a_command_latency_outside_fast_mode_checkpoints_is_refused(tmp_path, capsys, extra):
+    command = ['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--command-latency',
+               '0.1', '--json', str(tmp_path / 'r.json'), '--no-progress']
+    assert main(command + extra) == 2
+    assert '--command-latency S >= 0 is for a checkpoint or expert-chunks in --mode fast' in \
+        capsys.readouterr().err
+    assert not (tmp_path / 'r.json').exists()
+
+
 @pytest.fixture(scope='module')
 def kinematics():
     return UR5Kinematics()
