@@ -45,6 +45,7 @@ policy_node:
       rate_hz: 25.0
       lookahead_s: 0.1
       first_point_s: 0.1
+      compensate_latency: true
     staleness:
       camera_max_age_s: 0.2
       joint_states_max_age_s: 0.1

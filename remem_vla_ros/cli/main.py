@@ -256,12 +256,17 @@ def _ablation(args: argparse.Namespace) -> int:
         return 2
     if not _execute_ticks_valid(args, 'ablation'):
         return 2
+    if args.ddim_steps is not None and args.ddim_steps < 1:
+        print(f'remem-vla ablation: --ddim-steps must be >= 1, got {args.ddim_steps}',
+              file=sys.stderr)
+        return 2
     try:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,
                       args.eval_episodes, args.ros_episodes, args.train_option,
                       progress=not args.no_progress, backbone_steps=args.backbone_steps,
                       execute_ticks=args.execute_ticks, perturbation=perturbation,
-                      image_format=args.image_format, balanced=args.balanced)
+                      image_format=args.image_format, balanced=args.balanced,
+                      ddim_steps=args.ddim_steps)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -597,6 +602,9 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument('--execute-ticks', type=int, metavar='N',
                           help='follow each executed chunk N policy ticks in every evaluation '
                                '(policy_node\'s execute_ticks; default: its default, 1)')
+    ablation.add_argument('--ddim-steps', type=int, metavar='N',
+                          help='DDIM steps per action chunk in every evaluation (policy_node\'s '
+                               'ddim_steps; default: each checkpoint\'s sample_steps)')
     add_perturb_options(ablation, 'the demos')
     ablation.add_argument('--image-format', default=DEFAULT_IMAGE_FORMAT, choices=IMAGE_FORMATS,
                           help='camera frames of the demos and the dataset: jpeg (q95, the '

@@ -24,7 +24,9 @@ class SmoothingError(RuntimeError):
 
 @dataclass(frozen=True)
 class SmoothingConfig:
-    rate_hz: float = 50.0               # output points per second
+    # Output points per second; the arm's controller interpolates between them. 50 tracks no
+    # better than 25 and costs twice the time. policy_node and fast mode share this default.
+    rate_hz: float = 25.0
     lookahead_s: float = 0.1
     max_velocity: float = 1.0           # rad/s, every joint (the UR5 allows pi)
     # What the demos need: the simulated experts reach 5.2 rad/s^2 (p99, 10 Hz differences) and

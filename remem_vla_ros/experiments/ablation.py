@@ -125,6 +125,18 @@ def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool) -> P
     return path
 
 
+def _check_ddim_steps(ddim_steps: int, variants: list[str], overrides: list[str]) -> None:
+    """Every variant's head can run ``ddim_steps``: found out now, not after its training."""
+    from remem_vla_ros.training.config import load_train_config
+    for variant in variants:
+        head = load_train_config(None, [
+            *TRAIN_RECIPE, *[f'model.{k}={v}' for k, v in VARIANTS[variant].items()],
+            *overrides]).policy_config().action_head
+        if not head.fits_ddim_steps(ddim_steps):
+            raise ValueError(f'--ddim-steps must be in [1, {head.train_steps}] (the DDPM '
+                             f'timesteps {variant} trains with), got {ddim_steps}')
+
+
 def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[str],
           progress: bool = True) -> Path:
     from remem_vla_ros.cli.train import main as train_main
@@ -144,18 +156,25 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
 
 
 def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode: str,
-             progress: bool, execute_ticks: int | None = None) -> dict[str, Any]:
+             progress: bool, execute_ticks: int | None = None,
+             ddim_steps: int | None = None) -> dict[str, Any]:
     path = out / 'eval' / mode / variant / f'{task}.json'
     if path.is_file():
-        return json.loads(path.read_text())
+        done = json.loads(path.read_text())
+        asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps}
+        if {k: done.get(k) for k in asked} != asked:
+            raise ValueError(f'{path} was evaluated with {({k: done.get(k) for k in asked})}, '
+                             f'not {asked}: give another --out or remove it')
+        return done
     start = time.monotonic()
     if mode == 'ros':
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run_eval
     else:
         from remem_vla_ros.sim.evaluation import evaluate as run_eval
     result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, checkpoint=str(run),
-                      progress=progress, execute_ticks=execute_ticks)
+                      progress=progress, execute_ticks=execute_ticks, ddim_steps=ddim_steps)
     result['execute_ticks'] = execute_ticks
+    result['ddim_steps'] = ddim_steps
     result['seconds'] = round(time.monotonic() - start, 1)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=2) + '\n')
@@ -219,7 +238,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
         progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
         perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
-        balanced: bool = False) -> dict[str, Any]:
+        balanced: bool = False, ddim_steps: int | None = None) -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
@@ -229,12 +248,16 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         (lossless: the frames evaluation renders; sim/fast_demos.py).
     :param balanced: demos whose seeds take turns over each task's answers (as many demos
         start on every spatial pad; sim/tasks/balanced.py), not consecutive seeds.
+    :param ddim_steps: DDIM steps per chunk in every evaluation (policy_node's ddim_steps;
+        None: each checkpoint's own sample_steps).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:
         raise ValueError(f'unknown variant(s) {unknown}; known: {list(VARIANTS)}')
+    if ddim_steps is not None:
+        _check_ddim_steps(ddim_steps, variants, train_overrides)
     started = time.monotonic()
     record(out, tasks, demos, progress, perturbation, image_format, balanced)
     dataset = convert(out, tasks, progress, image_format)
@@ -250,15 +273,17 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
             'long_horizon' in tasks else tasks
         results['fast'][variant] = {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast',
-                                                progress, execute_ticks)
+                                                progress, execute_ticks, ddim_steps)
                                     for t in variant_tasks}
     if ros_episodes and variants:
         run_dir = out / 'runs' / variants[0]
         results['ros'][variants[0]] = {t: evaluate(out, run_dir, variants[0], t, ros_episodes,
-                                                   'ros', progress, execute_ticks)
+                                                   'ros', progress, execute_ticks,
+                                                   ddim_steps)
                                        for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'execute_ticks': execute_ticks,
+               'ddim_steps': ddim_steps,
                'perturbation': _as_record(perturbation), 'image_format': image_format,
                'balanced': balanced, 'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
                'train_overrides': train_overrides, 'train_seconds': timings,

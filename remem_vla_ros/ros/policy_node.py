@@ -49,6 +49,10 @@ NODE_NAME = 'policy_node'
 UR_JOINTS = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
              'wrist_2_joint', 'wrist_3_joint')
 
+# The controller's defaults are the dataclasses': fast-mode evaluation (sim/evaluation.py)
+# builds its controller from them, so it runs what this node runs.
+_CONTROL, _SAFETY, _SMOOTHING = ControllerConfig(), SafetyConfig(), SmoothingConfig()
+
 PARAMETERS = (
     ParameterSpec('checkpoint', '', 'checkpoint directory (config.json + model.safetensors); '
                   'required'),
@@ -76,18 +80,22 @@ PARAMETERS = (
                   'band around the threshold where the read state does not change (as '
                   'bag2dataset\'s profile: the model sees the gripper as in training)',
                   min_value=0.0, max_value=10.0),
-    ParameterSpec('gripper.command_threshold', 0.5, 'chunk gripper value above which to close',
+    ParameterSpec('gripper.command_threshold', _CONTROL.gripper_threshold,
+                  'chunk gripper value above which to close',
                   min_value=0.0, max_value=1.0),
-    ParameterSpec('gripper.command_hysteresis', 0.2, 'band around the threshold with no change',
+    ParameterSpec('gripper.command_hysteresis', _CONTROL.gripper_hysteresis,
+                  'band around the threshold with no change',
                   min_value=0.0, max_value=1.0),
-    ParameterSpec('gripper.command_min_hold_s', 0.5,
+    ParameterSpec('gripper.command_min_hold_s', _CONTROL.gripper_min_hold_s,
                   'no gripper change sooner than this after the last (a chunk resampled while '
                   'the arm rests must not reopen a closing gripper), nor one the chunk itself '
                   'reverts within this time', min_value=0.0, max_value=10.0),
-    ParameterSpec('execute_ticks', 1, 'ticks each executed chunk is followed before the next '
+    ParameterSpec('execute_ticks', _CONTROL.execute_ticks,
+                  'ticks each executed chunk is followed before the next '
                   'one replaces it (the model still runs every tick, so memory sees every '
                   'frame); 1 = replan every tick', min_value=1, max_value=1000),
-    ParameterSpec('rebase_relative_chunks', True, 'relative-frame checkpoints: add the chunk\'s '
+    ParameterSpec('rebase_relative_chunks', _CONTROL.rebase_relative,
+                  'relative-frame checkpoints: add the chunk\'s '
                   'joint motion to the commanded position instead of the measured joints (the '
                   'arm runs behind its command; from the measured joints each replanned chunk '
                   'asks for less motion than the demo made)'),
@@ -103,33 +111,40 @@ PARAMETERS = (
     ParameterSpec('seed', 0, 'seed of the DDIM noise, read at every ~/reset_episode (an '
                   'evaluation gives each episode its own)', min_value=0,
                   max_value=2**31 - 1, read_only=False),
-    ParameterSpec('limits.max_velocity_rad_s', 1.0, 'joint velocity limit of the smoothing',
+    ParameterSpec('limits.max_velocity_rad_s', _SMOOTHING.max_velocity,
+                  'joint velocity limit of the smoothing',
                   min_value=0.01, max_value=3.14),
-    ParameterSpec('limits.max_acceleration_rad_s2', 5.0, 'joint acceleration limit',
+    ParameterSpec('limits.max_acceleration_rad_s2', _SMOOTHING.max_acceleration,
+                  'joint acceleration limit',
                   min_value=0.01, max_value=20.0),
-    ParameterSpec('limits.max_jerk_rad_s3', 100.0, 'joint jerk limit', min_value=0.1,
+    ParameterSpec('limits.max_jerk_rad_s3', _SMOOTHING.max_jerk, 'joint jerk limit', min_value=0.1,
                   max_value=1000.0),
-    ParameterSpec('limits.max_start_deviation_rad', 0.3,
+    ParameterSpec('limits.max_start_deviation_rad', _SAFETY.max_start_deviation_rad,
                   'reject a chunk whose first target is further than this from the command',
                   min_value=0.001, max_value=6.3),
-    ParameterSpec('limits.max_tracking_error_rad', 0.2,
+    ParameterSpec('limits.max_tracking_error_rad', _SAFETY.max_tracking_error_rad,
                   'plan from the measured joints, not the last command, when the arm is further '
                   'than this from it (a rejected trajectory, a protective stop, a reset)',
                   min_value=0.001, max_value=6.3),
-    ParameterSpec('smoothing.rate_hz', 25.0, 'trajectory points per second (the controller '
+    ParameterSpec('smoothing.rate_hz', _SMOOTHING.rate_hz,
+                  'trajectory points per second (the controller '
                   'interpolates between them; 50 tracks no better and costs twice the time)',
                   min_value=5.0, max_value=500.0),
-    ParameterSpec('smoothing.lookahead_s', 0.1, 'ruckig tracks the chunk this far ahead',
+    ParameterSpec('smoothing.lookahead_s', _SMOOTHING.lookahead_s,
+                  'ruckig tracks the chunk this far ahead',
                   min_value=0.0, max_value=1.0),
     ParameterSpec('smoothing.first_point_s', 0.1, 'first published point this far ahead: the '
                   'controller bridges to it from its own command (absorbs delivery delay)',
                   min_value=0.0, max_value=1.0),
-    ParameterSpec('smoothing.compensate_latency', True, 'keep each chunk on its observation\'s '
+    ParameterSpec('smoothing.compensate_latency', _CONTROL.compensate_latency,
+                  'keep each chunk on its observation\'s '
                   'clock: actions due their times after the tick\'s start, not after the '
                   'forward pass, and a relative chunk anchored at the command then'),
-    ParameterSpec('staleness.camera_max_age_s', 0.2, 'hold when a camera frame is older',
+    ParameterSpec('staleness.camera_max_age_s', _SAFETY.camera_max_age_s,
+                  'hold when a camera frame is older',
                   min_value=0.001, max_value=10.0),
-    ParameterSpec('staleness.joint_states_max_age_s', 0.1, 'hold when joint states are older',
+    ParameterSpec('staleness.joint_states_max_age_s', _SAFETY.joint_states_max_age_s,
+                  'hold when joint states are older',
                   min_value=0.001, max_value=10.0),
     ParameterSpec('auto_start', False, 'execute from the start (else hold until ~/enable true)'),
     ParameterSpec('resume_episode', False, 'continue the episode saved by a previous run '

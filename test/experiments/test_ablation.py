@@ -17,7 +17,7 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
             '1', '--ros-episodes', '0', '--train-option', 'batch_size=2',
             '--train-option', 'model.action_head.sample_steps=2', '--backbone-steps', '3',
             '--execute-ticks', '2', '--perturb-rate', '0.5', '--image-format', 'png',
-            '--balanced', '--no-progress']
+            '--balanced', '--ddim-steps', '1', '--no-progress']
     assert main(args) == 0
     summary = json.loads((tmp_path / 'x/results.json').read_text())
     fast = summary['results']['fast']
@@ -25,6 +25,7 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     assert fast['none']['visual']['episodes'] == 1
     # Every evaluation follows chunks as asked; the demos were perturbed as asked.
     assert summary['execute_ticks'] == 2 and fast['dual']['temporal']['execute_ticks'] == 2
+    assert summary['ddim_steps'] == 1 and fast['none']['visual']['ddim_steps'] == 1
     demos = json.loads((tmp_path / 'x/bags/visual/gen_demos.json').read_text())
     assert summary['perturbation']['rate_hz'] == 0.5 and 'perturbations' in demos[0]
     assert summary['balanced']        # what the seeds are: the next test
@@ -55,6 +56,11 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     assert 'holds png demos, not jpeg' in capsys.readouterr().err
     assert main([a for a in args if a != '--balanced']) == 1
     assert 'holds balanced demos, not consecutive-seed ones' in capsys.readouterr().err
+    # Nor are evaluations with other DDIM steps taken for the ones asked.
+    two_steps = [a if a != '1' or args[i - 1] != '--ddim-steps' else '2'
+                 for i, a in enumerate(args)]
+    assert main(two_steps) == 1
+    assert "not {'execute_ticks': 2, 'ddim_steps': 2}" in capsys.readouterr().err
 
 
 def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monkeypatch):
@@ -78,7 +84,8 @@ def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monke
 
 @pytest.mark.parametrize('flags, message', [
     (['--execute-ticks', '0'], '--execute-ticks must be >= 1'),
-    (['--perturb-size', '1'], 'perturbation size must be in [0, 0.1]')])
+    (['--perturb-size', '1'], 'perturbation size must be in [0, 0.1]'),
+    (['--ddim-steps', '0'], '--ddim-steps must be >= 1')])
 def test_bad_ablation_flags_are_refused_before_anything_is_recorded(tmp_path, capsys, flags,
                                                                     message):
     assert main(['ablation', '--out', str(tmp_path / 'y'), *flags, '--no-progress']) == 2
@@ -90,4 +97,14 @@ def test_an_unknown_variant_is_a_clear_error(tmp_path, capsys):
     assert main(['ablation', '--out', str(tmp_path / 'y'), '--variants', 'triple',
                  '--no-progress']) == 1
     assert "unknown variant(s) ['triple']" in capsys.readouterr().err
+    assert not (tmp_path / 'y/bags').exists()
+
+
+def test_ddim_steps_beyond_the_heads_timesteps_are_refused_before_training(tmp_path, capsys):
+    assert main(['ablation', '--out', str(tmp_path / 'y'), '--train-option',
+                 'model.action_head.train_steps=10', '--train-option',
+                 'model.action_head.sample_steps=5', '--ddim-steps', '11',
+                 '--no-progress']) == 1
+    assert '--ddim-steps must be in [1, 10] (the DDPM timesteps dual trains with), got 11' in \
+        capsys.readouterr().err
     assert not (tmp_path / 'y/bags').exists()

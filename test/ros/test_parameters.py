@@ -77,3 +77,37 @@ def test_policy_node_reads_the_gripper_as_bag2dataset_does():
     assert defaults['gripper.joint_name'] == gripper.joint
     assert defaults['gripper.closed_threshold_rad'] == gripper.threshold
     assert defaults['gripper.state_hysteresis_rad'] == gripper.hysteresis
+
+
+def test_policy_node_runs_the_controller_fast_mode_evaluates():
+    """Fast mode builds its controller from the config dataclasses' defaults; the node's
+    defaults are the same values, so a fast-mode result speaks for the node as configured.
+    (Fast mode smoothed at 50 points a second while the node published 25.)"""
+    import inspect
+
+    from remem_vla_ros.control.controller import ControllerConfig
+    from remem_vla_ros.sim.evaluation import trajectory_command
+    defaults = {spec.name: spec.default for spec in policy_node.PARAMETERS}
+    control = ControllerConfig()
+    safety, smoothing = control.safety, control.smoothing
+    assert {name: defaults[name] for name in (
+        'gripper.command_threshold', 'gripper.command_hysteresis', 'gripper.command_min_hold_s',
+        'execute_ticks', 'rebase_relative_chunks', 'smoothing.compensate_latency')} == {
+        'gripper.command_threshold': control.gripper_threshold,
+        'gripper.command_hysteresis': control.gripper_hysteresis,
+        'gripper.command_min_hold_s': control.gripper_min_hold_s,
+        'execute_ticks': control.execute_ticks,
+        'rebase_relative_chunks': control.rebase_relative,
+        'smoothing.compensate_latency': control.compensate_latency}
+    assert (defaults['smoothing.rate_hz'], defaults['smoothing.lookahead_s'],
+            defaults['limits.max_velocity_rad_s'], defaults['limits.max_acceleration_rad_s2'],
+            defaults['limits.max_jerk_rad_s3']) == (
+        smoothing.rate_hz, smoothing.lookahead_s, smoothing.max_velocity,
+        smoothing.max_acceleration, smoothing.max_jerk) == (25.0, 0.1, 1.0, 5.0, 100.0)
+    assert (defaults['staleness.camera_max_age_s'], defaults['staleness.joint_states_max_age_s'],
+            defaults['limits.max_start_deviation_rad'],
+            defaults['limits.max_tracking_error_rad']) == (
+        safety.camera_max_age_s, safety.joint_states_max_age_s,
+        safety.max_start_deviation_rad, safety.max_tracking_error_rad)
+    first_point = inspect.signature(trajectory_command).parameters['first_point_s'].default
+    assert defaults['smoothing.first_point_s'] == first_point
