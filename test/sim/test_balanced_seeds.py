@@ -47,3 +47,25 @@ def test_more_episodes_than_the_window_still_get_distinct_seeds():
 def test_a_negative_count_is_refused():
     with pytest.raises(ValueError, match='episodes must be >= 0'):
         balanced_seeds('spatial', -1)
+
+
+def test_a_rare_answer_that_runs_out_is_a_warning(monkeypatch):
+    """One seed in ten has the rare answer: 12 of 120 looked at, where 20 of 40 would be even."""
+    import types
+
+    from remem_vla_ros.sim import tasks
+    monkeypatch.setitem(tasks.REGISTRY, 'rare', types.SimpleNamespace(
+        truth=lambda info: {'rare': info['seed'] % 10 == 0}))
+    monkeypatch.setattr(tasks, 'make_episode',
+                        lambda task, seed: types.SimpleNamespace(info={'seed': seed}))
+    with pytest.warns(UserWarning, match=r"balanced_seeds\('rare', 40\): not balanced, the "
+                      r"seeds of .*'rare', True.* \(12\) ran out in the 120 looked at from 0"):
+        seeds = balanced_seeds('rare', 40)
+    assert len(set(seeds)) == 40
+
+
+def test_balanced_spatial_seeds_give_no_warning():
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        balanced_seeds('spatial', 42)

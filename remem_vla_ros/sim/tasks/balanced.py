@@ -11,6 +11,8 @@ common answer most (on spatial, evening this out did not change the success rate
 """
 from __future__ import annotations
 
+import warnings
+
 SEED_WINDOW = 100     # seeds looked at from ``first`` on, at the least
 
 
@@ -20,7 +22,8 @@ def balanced_seeds(task: str, episodes: int, first: int = 0,
     in the order the answers first appear; each answer's seeds in increasing order.
 
     It looks at max(window, 3 * episodes) seeds. An answer drawn less than a third as often
-    as an even share runs out there, and then the others fill its turns. A task whose answers
+    as an even share runs out there, and then the others fill its turns (with a
+    ``UserWarning`` that says so: the seeds are not balanced then). A task whose answers
     rarely repeat (a release time) gets consecutive seeds.
     """
     from remem_vla_ros.sim.tasks import REGISTRY, make_episode
@@ -33,9 +36,16 @@ def balanced_seeds(task: str, episodes: int, first: int = 0,
         answer = repr(sorted(spec.truth(make_episode(task, seed).info).items()))
         groups.setdefault(answer, []).append(seed)
     picked: list[int] = []
-    queues = list(groups.values())
+    queues = [list(seeds) for seeds in groups.values()]
     while len(picked) < episodes:
         for queue in queues:
             if queue and len(picked) < episodes:
                 picked.append(queue.pop(0))
+    counts = {answer: len(set(seeds) & set(picked)) for answer, seeds in groups.items()}
+    # Answers that repeat (fewer than one per episode) should each get an even share.
+    if len(groups) < episodes and max(counts.values()) - min(counts.values()) > 1:
+        short = {a: n for a, n in counts.items() if n < episodes // len(groups)}
+        warnings.warn(f'balanced_seeds({task!r}, {episodes}): not balanced, the seeds of '
+                      f'{", ".join(f"{a} ({n})" for a, n in short.items())} ran out in the '
+                      f'{max(window, 3 * episodes)} looked at from {first}', stacklevel=2)
     return picked
