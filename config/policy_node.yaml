@@ -42,7 +42,7 @@ policy_node:
       max_start_deviation_rad: 0.3
       max_tracking_error_rad: 0.2
     smoothing:
-      rate_hz: 25.0
+      rate_hz: 50.0
       lookahead_s: 0.1
       first_point_s: 0.1
       compensate_latency: true

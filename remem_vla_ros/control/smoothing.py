@@ -24,9 +24,11 @@ class SmoothingError(RuntimeError):
 
 @dataclass(frozen=True)
 class SmoothingConfig:
-    # Output points per second; the arm's controller interpolates between them. 50 tracks no
-    # better than 25 and costs twice the time. policy_node and fast mode share this default.
-    rate_hz: float = 25.0
+    # Output points per second (ruckig's cycle); the arm's controller interpolates between
+    # them. At 25 the arm's path differs by ~2 mrad, and yet the committed checkpoint's
+    # closed loop fell from 25 to 11 of 60 episodes in fast mode (BENCHMARKS.md, fourteenth
+    # attempt): its return decision is that fragile. policy_node and fast mode share this.
+    rate_hz: float = 50.0
     lookahead_s: float = 0.1
     max_velocity: float = 1.0           # rad/s, every joint (the UR5 allows pi)
     # What the demos need: the simulated experts reach 5.2 rad/s^2 (p99, 10 Hz differences) and

@@ -127,8 +127,9 @@ PARAMETERS = (
                   'than this from it (a rejected trajectory, a protective stop, a reset)',
                   min_value=0.001, max_value=6.3),
     ParameterSpec('smoothing.rate_hz', _SMOOTHING.rate_hz,
-                  'trajectory points per second (the controller '
-                  'interpolates between them; 50 tracks no better and costs twice the time)',
+                  'trajectory points per second, ruckig\'s cycle (the '
+                  'controller interpolates between them; 25 saves 1.5 ms a tick, and changed '
+                  'closed-loop outcomes: BENCHMARKS.md)',
                   min_value=5.0, max_value=500.0),
     ParameterSpec('smoothing.lookahead_s', _SMOOTHING.lookahead_s,
                   'ruckig tracks the chunk this far ahead',

@@ -82,7 +82,9 @@ def test_policy_node_reads_the_gripper_as_bag2dataset_does():
 def test_policy_node_runs_the_controller_fast_mode_evaluates():
     """Fast mode builds its controller from the config dataclasses' defaults; the node's
     defaults are the same values, so a fast-mode result speaks for the node as configured.
-    (Fast mode smoothed at 50 points a second while the node published 25.)"""
+    (Fast mode smoothed at 50 points a second while the node published 25, and the
+    committed checkpoint's fast-mode success depends on it: BENCHMARKS.md, fourteenth
+    attempt.)"""
     import inspect
 
     from remem_vla_ros.control.controller import ControllerConfig
@@ -103,7 +105,7 @@ def test_policy_node_runs_the_controller_fast_mode_evaluates():
             defaults['limits.max_velocity_rad_s'], defaults['limits.max_acceleration_rad_s2'],
             defaults['limits.max_jerk_rad_s3']) == (
         smoothing.rate_hz, smoothing.lookahead_s, smoothing.max_velocity,
-        smoothing.max_acceleration, smoothing.max_jerk) == (25.0, 0.1, 1.0, 5.0, 100.0)
+        smoothing.max_acceleration, smoothing.max_jerk) == (50.0, 0.1, 1.0, 5.0, 100.0)
     assert (defaults['staleness.camera_max_age_s'], defaults['staleness.joint_states_max_age_s'],
             defaults['limits.max_start_deviation_rad'],
             defaults['limits.max_tracking_error_rad']) == (

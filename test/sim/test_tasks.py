@@ -207,3 +207,16 @@ def test_every_instruction_fits_the_tiny_backbone():
     for task in TASKS:
         for seed in range(6):
             assert len(make_episode(task, seed).instruction.encode()) <= limit, task
+
+
+def test_a_wrong_spatial_return_names_where_the_block_went(kinematics):
+    """A wrong memory (the block on another pad) reads apart from a lost block (on no pad)."""
+    import re
+    wrong = next(e for e in (make_episode('spatial', s, memoryless=True) for s in range(30))
+                 if not run_expert(e, kinematics))
+    match = re.fullmatch(r'block not back on the (\w+) pad: on the (\w+) pad', wrong.failure())
+    assert match and match[1] == wrong.info['start_pad'] and match[2] != match[1]
+    block = wrong.world.block('block')
+    block.xy = np.array([0.1, 0.4])
+    assert wrong.failure() == (f'block not back on the {wrong.info["start_pad"]} pad: '
+                               'at (0.10, 0.40), on no pad')

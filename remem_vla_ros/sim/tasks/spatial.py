@@ -45,9 +45,15 @@ def spatial_failure(episode: Episode) -> str:
         return 'block never placed at the centre'
     if world.button('button').presses < 1:
         return 'button not pressed'
+    block = world.block('block')
     start = next(p for p in world.pads if p.name == info['start_pad'])
-    if not world.on_pad(world.block('block'), start):
-        return f'block not back on the {info["start_pad"]} pad'
+    if not world.on_pad(block, start):
+        # Where it went tells a wrong memory (another pad) from a lost grasp (no pad).
+        other = next((p.name for p in world.pads if world.on_pad(block, p)), None)
+        where = f'on the {other} pad' if other else \
+            f'at ({block.xy[0]:.2f}, {block.xy[1]:.2f}), on no pad' + (', held' if block.held
+                                                                      else '')
+        return f'block not back on the {info["start_pad"]} pad: {where}'
     return ''
 
 
