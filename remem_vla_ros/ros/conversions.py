@@ -19,6 +19,10 @@ def time_to_seconds(stamp: Time | Duration) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def time_to_ns(stamp: Time) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def _sec_nanosec(seconds: float) -> dict:
     return dict(zip(('sec', 'nanosec'), divmod(int(round(seconds * 1e9)), 1_000_000_000)))
 

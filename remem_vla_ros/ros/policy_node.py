@@ -40,7 +40,7 @@ from remem_vla_ros.control.controller import ControllerConfig, PolicyController,
 from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.control.safety import SafetyConfig
 from remem_vla_ros.control.smoothing import SmoothingConfig, Trajectory
-from remem_vla_ros.ros.conversions import joints_from_msg, seconds_to_duration
+from remem_vla_ros.ros.conversions import joints_from_msg, seconds_to_duration, time_to_ns
 from remem_vla_ros.ros.node_main import run_node
 from remem_vla_ros.ros.parameters import (
     declare_parameters, ParameterError, parameters_help, ParameterSpec)
@@ -236,8 +236,7 @@ class _Latest:
 
     def set(self, value: Any, header_ns: int | None = None) -> None:
         if header_ns is None:
-            stamp = value.header.stamp
-            header_ns = stamp.sec * 10**9 + stamp.nanosec
+            header_ns = time_to_ns(value.header.stamp)
         self.value, self.stamp, self.header_ns = value, time.monotonic(), header_ns
 
     def age(self, now: float) -> float:
@@ -395,8 +394,7 @@ class PolicyNode(Node):
                                     throttle_duration_sec=5.0)
             return
         gripper = self.gripper_state(gripper_rad)
-        stamp = msg.header.stamp
-        self.joint_state.set((q, gripper), stamp.sec * 10**9 + stamp.nanosec)
+        self.joint_state.set((q, gripper), time_to_ns(msg.header.stamp))
 
     def _on_instruction(self, msg: String) -> None:
         self.pending_instruction = msg.data

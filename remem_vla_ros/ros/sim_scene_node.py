@@ -24,7 +24,7 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from remem_vla_ros.ros.conversions import joints_from_msg
+from remem_vla_ros.ros.conversions import joints_from_msg, time_to_seconds
 from remem_vla_ros.ros.node_main import run_node
 from remem_vla_ros.ros.parameters import (
     declare_parameters, ParameterError, parameters_help, ParameterSpec)
@@ -104,7 +104,7 @@ class SimSceneNode(Node):
         joints = joints_from_msg(msg, UR_JOINT_NAMES, self.values['gripper.joint_name'])
         if joints is None:
             return
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = time_to_seconds(msg.header.stamp)
         # The world's clock runs on the arm's stamps; one out of order does not run it back.
         dt = 0.0 if self.last_stamp is None else max(stamp - self.last_stamp, 0.0)
         with self.lock:

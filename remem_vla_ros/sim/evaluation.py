@@ -167,9 +167,8 @@ class _CheckpointPolicy:
 
     def deliver(self, t: float, arm: MockArm) -> None:
         """Hand the arm the commands due by ``t`` (all of them at once without latency)."""
-        due = [c for c in self.in_flight if c[0] <= t + 1e-9]
-        self.in_flight = [c for c in self.in_flight if c[0] > t + 1e-9]
-        for when, kind, command in due:
+        while self.in_flight and self.in_flight[0][0] <= t + 1e-9:    # in order of due time
+            when, kind, command = self.in_flight.pop(0)
             if kind == 'trajectory':
                 arm.set_trajectory(command, when)
             else:
