@@ -99,16 +99,16 @@ def _ddim_steps_valid(args: argparse.Namespace, command: str) -> bool:
     if args.ddim_steps is None:
         return True
     head = None
-    if args.checkpoint:
+    if getattr(args, 'checkpoint', None):      # ablation trains its own: checked there
         from remem_vla_ros.model.checkpoint import CheckpointError, read_info
         try:
             head = read_info(args.checkpoint).config.action_head
         except (CheckpointError, OSError):
             pass            # a missing or bad checkpoint is reported where it is loaded
     if not (head.fits_ddim_steps(args.ddim_steps) if head else args.ddim_steps >= 1):
-        bound = f'[1, {head.train_steps}] (the checkpoint\'s DDPM timesteps)' if head \
+        bound = f'in [1, {head.train_steps}] (the checkpoint\'s DDPM timesteps)' if head \
             else '>= 1'
-        print(f'remem-vla {command}: --ddim-steps must be in {bound}, got {args.ddim_steps}',
+        print(f'remem-vla {command}: --ddim-steps must be {bound}, got {args.ddim_steps}',
               file=sys.stderr)
         return False
     return True
@@ -256,9 +256,7 @@ def _ablation(args: argparse.Namespace) -> int:
         return 2
     if not _execute_ticks_valid(args, 'ablation'):
         return 2
-    if args.ddim_steps is not None and args.ddim_steps < 1:
-        print(f'remem-vla ablation: --ddim-steps must be >= 1, got {args.ddim_steps}',
-              file=sys.stderr)
+    if not _ddim_steps_valid(args, 'ablation'):
         return 2
     try:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,

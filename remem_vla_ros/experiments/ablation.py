@@ -125,13 +125,17 @@ def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool) -> P
     return path
 
 
+def _variant_options(variant: str) -> list[str]:
+    """The training overrides that make ``variant``."""
+    return [f'model.{k}={v}' for k, v in VARIANTS[variant].items()]
+
+
 def _check_ddim_steps(ddim_steps: int, variants: list[str], overrides: list[str]) -> None:
     """Every variant's head can run ``ddim_steps``: found out now, not after its training."""
     from remem_vla_ros.training.config import load_train_config
     for variant in variants:
-        head = load_train_config(None, [
-            *TRAIN_RECIPE, *[f'model.{k}={v}' for k, v in VARIANTS[variant].items()],
-            *overrides]).policy_config().action_head
+        head = load_train_config(None, [*TRAIN_RECIPE, *_variant_options(variant),
+                                        *overrides]).policy_config().action_head
         if not head.fits_ddim_steps(ddim_steps):
             raise ValueError(f'--ddim-steps must be in [1, {head.train_steps}] (the DDPM '
                              f'timesteps {variant} trains with), got {ddim_steps}')
@@ -145,7 +149,7 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
         return run
     start = time.monotonic()
     args = [*TRAIN_RECIPE, f'dataset={dataset}', f'out={run}', f'steps={steps}',
-            *[f'model.{k}={v}' for k, v in VARIANTS[variant].items()], *overrides,
+            *_variant_options(variant), *overrides,
             f'progress={str(progress).lower()}']
     if (run / 'checkpoints').is_dir():
         args.append('resume=true')
@@ -162,9 +166,10 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
     if path.is_file():
         done = json.loads(path.read_text())
         asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps}
-        if {k: done.get(k) for k in asked} != asked:
-            raise ValueError(f'{path} was evaluated with {({k: done.get(k) for k in asked})}, '
-                             f'not {asked}: give another --out or remove it')
+        given = {k: done.get(k) for k in asked}
+        if given != asked:
+            raise ValueError(f'{path} was evaluated with {given}, not {asked}: give another '
+                             '--out or remove it')
         return done
     start = time.monotonic()
     if mode == 'ros':
