@@ -46,6 +46,8 @@ policy_node:
       lookahead_s: 0.1
       first_point_s: 0.1
       compensate_latency: true
+    observation:
+      pair_by_stamp: true
     staleness:
       camera_max_age_s: 0.2
       joint_states_max_age_s: 0.1

@@ -8,7 +8,8 @@
     still executing a chunk younger than execute_ticks? -- yes --> keep it (the model ran:
         memory saw the frame), gripper from that chunk's row for this tick
     the chunk on the observation's clock: actions at their times after the observation (the
-        forward pass took some), a relative chunk anchored at the command then
+        frames' age and the forward pass took some), a relative chunk anchored at the command
+        then
     first target near the commanded state? -- no --> reject the chunk, hold
     clamp targets to the URDF limits (counted) --> ruckig from the last commanded state (from
         the measured joints when the arm is far from that command: it is not executing it)
@@ -60,9 +61,10 @@ class ControllerConfig:
     # same lag in the demos.
     relative_joints: int = 0
     rebase_relative: bool = True
-    # Keep the chunk on the observation's clock when the model's time is known (``clock``):
-    # actions at their times after the observation, a relative chunk anchored at the command
-    # then. False: as if observed when the trajectory starts.
+    # Keep the chunk on the observation's clock when the model's time (``clock``) or the
+    # observation's (TickInputs.observed_at) is known: actions at their times after the
+    # observation, a relative chunk anchored at the command then. False: as if observed when
+    # the trajectory starts.
     compensate_latency: bool = True
 
     def __post_init__(self) -> None:
@@ -79,6 +81,11 @@ class TickInputs:
     ages_s: dict[str, float]                    # camera names and 'joint_states' -> age
     joint_positions: np.ndarray | None          # (6,) measured
     state: np.ndarray | None = None             # (7,) model input when it uses proprioception
+    # When what the observation shows happened, on ``now``'s clock, and the measured joints
+    # then (policy_node: the frames' capture stamps, the joint state paired with them). None:
+    # at ``now``, the joints ``joint_positions``.
+    observed_at: float | None = None
+    observed_positions: np.ndarray | None = None
 
 
 @dataclass
@@ -178,28 +185,29 @@ class PolicyController:
             return held
         if self._count_followed_tick():
             return self._follow(result, now)
-        observed = now
+        observed = now if inputs.observed_at is None else min(inputs.observed_at, now)
+        observed_q = inputs.joint_positions if inputs.observed_positions is None else \
+            inputs.observed_positions
         if self.clock is not None:
             now = self.clock()
         # The chunk was decided on what the tick observed: its action k is the state (k + 1) /
         # fps after that, and a relative chunk's motion counts from the command then. The
-        # trajectory starts `late` s after it (the forward pass, on a real clock), so it keeps
-        # those times and that anchor: started as if observed now, every chunk ran `late`
-        # behind and a relative one overshot by the command's motion meanwhile (measured: the
-        # press missed, BENCHMARKS.md fourteenth attempt).
+        # trajectory starts `late` s after it (the frames' age and the forward pass, on a real
+        # clock), so it keeps those times and that anchor: started as if observed now, every
+        # chunk ran `late` behind and a relative one overshot by the command's motion
+        # meanwhile (measured: the press missed, BENCHMARKS.md fourteenth attempt).
         late = max(now - observed, 0.0) if self.config.compensate_latency else 0.0
         start = self.commanded_motion(now, inputs.joint_positions)
-        anchor = self.commanded_motion(observed, inputs.joint_positions, count=False).q \
-            if late else start.q
+        anchor = self.commanded_motion(observed, observed_q, count=False).q if late else start.q
         action_t = (np.arange(len(chunk)) + 1) / self.config.fps - late
         ahead = action_t > MIN_AHEAD_S
         if not ahead.any():
             held = self.hold(now, f'late:{late:.3f}s')
             held.chunk = chunk
             return held
-        targets, outside = clamp_to_limits(self._anchored(chunk[ahead, :6], anchor,
-                                                          inputs.joint_positions),
-                                           self.config.safety)
+        targets, outside = clamp_to_limits(
+            self._anchored(chunk[ahead, :6], anchor, observed_q if late else
+                           inputs.joint_positions), self.config.safety)
         self.counters['clamped'] += outside
         deviation = start_deviation(targets[0], start.q)
         if deviation > self.config.safety.max_start_deviation_rad:

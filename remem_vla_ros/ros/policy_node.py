@@ -38,6 +38,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from remem_vla_ros.bag.images import ImageError, decode, square_resize
 from remem_vla_ros.control.controller import ControllerConfig, PolicyController, TickInputs
 from remem_vla_ros.control.gripper import Hysteresis
+from remem_vla_ros.control.observation import JointHistory, observed_instant
 from remem_vla_ros.control.safety import SafetyConfig
 from remem_vla_ros.control.smoothing import SmoothingConfig, Trajectory
 from remem_vla_ros.ros.conversions import joints_from_msg, seconds_to_duration, time_to_ns
@@ -139,8 +140,14 @@ PARAMETERS = (
                   min_value=0.0, max_value=1.0),
     ParameterSpec('smoothing.compensate_latency', _CONTROL.compensate_latency,
                   'keep each chunk on its observation\'s '
-                  'clock: actions due their times after the tick\'s start, not after the '
-                  'forward pass, and a relative chunk anchored at the command then'),
+                  'clock: actions due their times after the tick\'s start (its frames\' '
+                  'capture with observation.pair_by_stamp), not after the forward pass, and a '
+                  'relative chunk anchored at the command then'),
+    ParameterSpec('observation.pair_by_stamp', True, 'observe the instant the frames were '
+                  'captured (the oldest camera\'s header stamp): the model gets the joint '
+                  'state of that stamp, as bag2dataset pairs them, not the newest one; falls '
+                  'back to the newest (counted as unpaired) for unstamped frames or ones '
+                  'stamped on another clock'),
     ParameterSpec('staleness.camera_max_age_s', _SAFETY.camera_max_age_s,
                   'hold when a camera frame is older',
                   min_value=0.001, max_value=10.0),
@@ -301,6 +308,7 @@ class PolicyNode(Node):
         self.lock = threading.Lock()        # runner + controller, across timer and services
         self.cameras = {n: _Latest() for n in values['cameras.names']}
         self.joint_state = _Latest()
+        self.joint_history = JointHistory()     # (q, gripper) by stamp, about 1 s at 125 Hz
         self.gripper_state = Hysteresis(values['gripper.closed_threshold_rad'],
                                         values['gripper.state_hysteresis_rad'], closed=None)
         self.pending_instruction: str | None = None
@@ -373,6 +381,19 @@ class PolicyNode(Node):
             frames[name] = latest.converted[1]
         return frames, (time.perf_counter() - started) * 1e3
 
+    def _observed(self, images: dict[str, np.ndarray]):
+        """The instant the tick's frames show, with its joint state (control/observation.py);
+        None: the tick's start and the newest joint state."""
+        if not self.values['observation.pair_by_stamp'] or not images:
+            return None
+        observed = observed_instant(
+            [self.cameras[name].header_ns for name in images],
+            self.get_clock().now().nanoseconds, self.joint_history,
+            self.values['staleness.camera_max_age_s'])
+        if observed is None:
+            self.controller.counters['unpaired'] += 1
+        return observed
+
     def _stamp_ages_ms(self) -> dict[str, float]:
         """How old each input the tick uses is by its header stamp (capture time, where the
         driver stamps it), in ms: ``frame_age_ms.<camera>`` and ``joint_states_age_ms``.
@@ -394,7 +415,10 @@ class PolicyNode(Node):
                                     throttle_duration_sec=5.0)
             return
         gripper = self.gripper_state(gripper_rad)
-        self.joint_state.set((q, gripper), time_to_ns(msg.header.stamp))
+        stamp_ns = time_to_ns(msg.header.stamp)
+        self.joint_state.set((q, gripper), stamp_ns)
+        if stamp_ns > 0:
+            self.joint_history.add(stamp_ns, (q, gripper))
 
     def _on_instruction(self, msg: String) -> None:
         self.pending_instruction = msg.data
@@ -438,11 +462,16 @@ class PolicyNode(Node):
         joints = self.joint_state.value
         want_pop = self.pop_pub.get_subscription_count() > 0
         with self.lock:
+            observed = self._observed(images)
+            seen = joints if observed is None else observed.joints
             step_before = self.runner.step
             result = self.controller.tick(TickInputs(
                 now=started, images=images, ages_s=ages,
                 joint_positions=None if joints is None else joints[0],
-                state=None if joints is None else np.append(joints[0], joints[1])), want_pop)
+                state=None if seen is None else np.append(seen[0], seen[1]),
+                observed_at=None if observed is None else started - observed.age_s,
+                observed_positions=None if observed is None else observed.joints[0]),
+                want_pop)
             # Saved whenever the memory advanced (a rejected chunk's observation counts too).
             if self.runner.step != step_before and self.values['persistence.enabled']:
                 self.runner.snapshot(self.persistence)
@@ -539,6 +568,7 @@ class PolicyNode(Node):
                   'rejected_chunks': counters.get('rejected_chunks', 0),
                   'clamped_targets': counters.get('clamped', 0),
                   'executed_ticks': counters.get('executed', 0),
+                  'unpaired_ticks': counters.get('unpaired', 0),
                   **{k: v for k, v in counters.items() if k.startswith(('stale.', 'hold.'))}}
         if self.parts:
             for key in dict.fromkeys(k for p in self.parts for k in p):

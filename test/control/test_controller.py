@@ -169,6 +169,43 @@ def test_a_late_chunk_keeps_the_observations_clock_and_anchor(monkeypatch, compe
     np.testing.assert_allclose(result.trajectory.start.q, at_start, atol=1e-12)
 
 
+def test_a_chunk_keeps_the_frames_capture_clock_and_the_joints_paired_with_them(monkeypatch):
+    """The frames were captured 30 ms before the tick and the forward pass took 60 ms: action
+    k is due (k + 1) / fps after the capture, 90 ms less after the trajectory's start, and a
+    relative chunk counts from the command at the capture, re-based from the joints measured
+    then (not the newer ones the tick also has)."""
+    capture_age, late = 0.03, 0.06
+    clock = LateClock(late)
+    references = spy_on_smoothing(monkeypatch)
+    controller, model = make(relative_joints=6, clock=clock)
+    controller.tick(inputs(0.0))
+    clock.observed = 0.3
+    captured = 0.3 - capture_age
+    at_capture = controller.commanded_motion(captured, HOME).q
+    measured_then = HOME + 0.004
+    tick = inputs(0.3, joints=HOME)
+    tick.observed_at, tick.observed_positions = captured, measured_then
+    result = controller.tick(tick)
+    reference_t, reference_q = references[-1]
+    np.testing.assert_allclose(reference_t[1:], (np.arange(30) + 1) / 10.0 - capture_age - late,
+                               atol=1e-12)
+    np.testing.assert_allclose(reference_q[1:], result.chunk[:, :6] + (at_capture - measured_then),
+                               atol=1e-9)
+    np.testing.assert_allclose(result.trajectory.start.q,
+                               controller.commanded_motion(0.3 + late, HOME).q, atol=1e-12)
+
+
+def test_an_observation_stamped_after_the_tick_counts_as_at_the_tick(monkeypatch):
+    """A capture stamp ahead of the tick (clocks out of step) must not move actions later."""
+    references = spy_on_smoothing(monkeypatch)
+    controller, _ = make(clock=LateClock(0.06))
+    tick = inputs(0.0)
+    tick.observed_at = 0.5
+    controller.tick(tick)
+    np.testing.assert_allclose(references[-1][0][1:], (np.arange(30) + 1) / 10.0 - 0.06,
+                               atol=1e-12)
+
+
 def test_actions_already_past_are_dropped_and_a_chunk_all_past_holds(monkeypatch):
     references = spy_on_smoothing(monkeypatch)
     controller, _ = make(clock=LateClock(0.25))

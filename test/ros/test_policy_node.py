@@ -157,6 +157,10 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     assert WRIST_CAPTURE_LAG_S * 1e3 <= wrist < WRIST_CAPTURE_LAG_S * 1e3 + 200
     assert 0 <= third < 200
     assert 0 <= float(rig.policy('joint_states_age_ms_mean')) < 200
+    # Those wrist stamps are older than staleness.camera_max_age_s (0.2 s) while the frames
+    # arrive fresh: not a capture time to pair joints with (a camera on another clock). Every
+    # tick then observes at its start with the newest joints, says so, and still executes.
+    assert int(rig.policy('unpaired_ticks')) >= int(rig.policy('executed_ticks')) > 0
 
     # Reset: a fresh memory. The step restarts, and with the same images and the reseeded
     # noise the first chunk equals the first chunk of the first episode.
