@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import threading
 from typing import Any
 
 
@@ -23,28 +24,31 @@ class Observed:
 
 
 class JointHistory:
-    """The last ``capacity`` joint states by header stamp (ns), for pairing with frames."""
+    """The last ``capacity`` joint states by header stamp (ns), for pairing with frames.
+    Thread-safe: policy_node adds from its executor and reads from its tick thread (a deque
+    appended to while another thread iterates it raises)."""
 
     def __init__(self, capacity: int = 128) -> None:
         self._stamps: deque[int] = deque(maxlen=capacity)
         self._values: deque[Any] = deque(maxlen=capacity)
+        self._lock = threading.Lock()
 
     def add(self, stamp_ns: int, value: Any) -> None:
-        if self._stamps and stamp_ns < self._stamps[-1]:
-            self.clear()              # the clock ran back (a bag replayed, sim time reset)
-        self._stamps.append(stamp_ns)
-        self._values.append(value)
-
-    def clear(self) -> None:
-        self._stamps.clear()
-        self._values.clear()
+        with self._lock:
+            if self._stamps and stamp_ns < self._stamps[-1]:
+                # The clock ran back (a bag replayed, sim time reset): start again.
+                self._stamps.clear()
+                self._values.clear()
+            self._stamps.append(stamp_ns)
+            self._values.append(value)
 
     def at(self, stamp_ns: int) -> Any | None:
         """The latest state at or before ``stamp_ns`` (as bag2dataset selects); None when the
         history starts after it."""
-        for stamp, value in zip(reversed(self._stamps), reversed(self._values)):
-            if stamp <= stamp_ns:
-                return value
+        with self._lock:
+            for stamp, value in zip(reversed(self._stamps), reversed(self._values)):
+                if stamp <= stamp_ns:
+                    return value
         return None
 
 

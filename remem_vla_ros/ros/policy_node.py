@@ -356,11 +356,12 @@ class PolicyNode(Node):
         # with the model; the tick converts just the newest frame of each camera it uses.
         return self.cameras[name].set
 
-    def _frames(self) -> tuple[dict[str, np.ndarray], float]:
+    def _frames(self) -> tuple[dict[str, np.ndarray], list[int], float]:
         """The newest frame of each camera as RGB, cropped and resized as bag2dataset did;
-        :return: frames, conversion time in ms."""
+        :return: frames, their header stamps (ns; read with the frames: a newer one may
+        arrive meanwhile), conversion time in ms."""
         started = time.perf_counter()
-        frames = {}
+        frames, stamps = {}, []
         for name, latest in self.cameras.items():
             msg = latest.value
             if msg is None:
@@ -379,16 +380,17 @@ class PolicyNode(Node):
                                    cv2.COLOR_BGR2RGB)
                 latest.converted = (msg, rgb)
             frames[name] = latest.converted[1]
-        return frames, (time.perf_counter() - started) * 1e3
+            stamps.append(time_to_ns(latest.converted[0].header.stamp))
+        return frames, stamps, (time.perf_counter() - started) * 1e3
 
-    def _observed(self, images: dict[str, np.ndarray]):
-        """The instant the tick's frames show, with its joint state (control/observation.py);
-        None: the tick's start and the newest joint state."""
-        if not self.values['observation.pair_by_stamp'] or not images:
+    def _observed(self, frame_stamps_ns: list[int], now_ns: int):
+        """The instant the tick's frames show, with its joint state (control/observation.py),
+        ``now_ns`` the tick's start on the ROS clock; None: the tick's start and the newest
+        joint state."""
+        if not self.values['observation.pair_by_stamp'] or not frame_stamps_ns:
             return None
         observed = observed_instant(
-            [self.cameras[name].header_ns for name in images],
-            self.get_clock().now().nanoseconds, self.joint_history,
+            frame_stamps_ns, now_ns, self.joint_history,
             self.values['staleness.camera_max_age_s'])
         if observed is None:
             self.controller.counters['unpaired'] += 1
@@ -454,15 +456,16 @@ class PolicyNode(Node):
 
     def _tick(self) -> None:
         started = time.monotonic()
+        started_ns = self.get_clock().now().nanoseconds      # the same instant, ROS clock
         self._tick_times.append(started)
-        images, conversion_ms = self._frames()
+        images, frame_stamps_ns, conversion_ms = self._frames()
         stamp_ages = self._stamp_ages_ms()
         ages = {n: c.age(started) for n, c in self.cameras.items()}
         ages['joint_states'] = self.joint_state.age(started)
         joints = self.joint_state.value
         want_pop = self.pop_pub.get_subscription_count() > 0
         with self.lock:
-            observed = self._observed(images)
+            observed = self._observed(frame_stamps_ns, started_ns)
             seen = joints if observed is None else observed.joints
             step_before = self.runner.step
             result = self.controller.tick(TickInputs(

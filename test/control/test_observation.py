@@ -49,3 +49,32 @@ def test_the_history_keeps_only_its_capacity():
     for t in range(5):
         history.add(t, t)
     assert history.at(1) is None and history.at(2) == 2 and history.at(100) == 4
+
+
+def test_reading_while_another_thread_adds_is_safe():
+    """policy_node adds from its executor thread while the tick thread reads: a deque appended
+    to during iteration raises, and a tick that raises holds the arm."""
+    import sys
+    import threading
+
+    history = JointHistory()
+    for t in range(128):
+        history.add(t, t)
+    stop = threading.Event()
+
+    def add():
+        t = 128
+        while not stop.is_set():
+            history.add(t, t)
+            t += 1
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)          # switch threads as often as possible
+    writer = threading.Thread(target=add)
+    writer.start()
+    try:
+        for _ in range(20000):
+            history.at(0)                # walks the whole history: None, or raises if unsafe
+    finally:
+        stop.set()
+        writer.join()
+        sys.setswitchinterval(interval)
