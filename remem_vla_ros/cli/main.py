@@ -221,6 +221,12 @@ def _eval(args: argparse.Namespace) -> int:
         print('remem-vla eval: --command-latency S >= 0 is for a checkpoint or expert-chunks '
               'in --mode fast (in ros mode the latency is the real one)', file=sys.stderr)
         return 2
+    if args.frame_age is not None and (args.mode == 'ros' or not 0 <= args.frame_age < 0.1
+                                       or args.policy not in ('checkpoint', 'expert-chunks')):
+        print('remem-vla eval: --frame-age S in [0, 0.1) is for a checkpoint or expert-chunks '
+              'in --mode fast (in ros mode the frames are as old as the graph makes them)',
+              file=sys.stderr)
+        return 2
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
@@ -234,10 +240,12 @@ def _eval(args: argparse.Namespace) -> int:
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run
     else:
         run = evaluate
-        extra = {'command_latency_s': args.command_latency or 0.0}
+        extra = {'command_latency_s': args.command_latency or 0.0,
+                 'frame_age_s': args.frame_age or 0.0, 'pair_by_stamp': args.pair_by_stamp}
     result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
                  progress=not args.no_progress, max_duration_s=args.max_duration,
-                 execute_ticks=args.execute_ticks, ddim_steps=args.ddim_steps, **extra)
+                 execute_ticks=args.execute_ticks, ddim_steps=args.ddim_steps,
+                 timelines=Path(args.timeline) if args.timeline else None, **extra)
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + '\n')
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
@@ -560,10 +568,25 @@ def build_parser() -> argparse.ArgumentParser:
                           help='fast mode: each tick\'s commands reach the arm S s after its '
                           'observation, as policy_node\'s do after its forward pass in real '
                           'time (see policy_node\'s tick_ms on /diagnostics; default 0)')
+    evaluate.add_argument('--frame-age', type=float, metavar='S',
+                          help='fast mode: each tick\'s frames were captured S s before it, '
+                          'in [0, 0.1), as a camera\'s reach policy_node (see its '
+                          'frame_age_ms.* on /diagnostics; default 0: rendered at the tick)')
+    evaluate.add_argument('--pair-by-stamp', action=argparse.BooleanOptionalAction,
+                          default=True,
+                          help='with --frame-age: give the model the arm\'s state of the '
+                          'frames\' capture and keep the chunk on its clock, as policy_node\'s '
+                          'observation.pair_by_stamp (default); --no-pair-by-stamp: the newest '
+                          'state')
     evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
     add_task_options(evaluate)
     evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '
                           'plot next to it, .png)')
+    evaluate.add_argument('--timeline', metavar='DIR',
+                          help='write each episode\'s timeline to DIR/<task>_<seed>.json and a '
+                          'plot (.png): the fingertip, the gripper, and every grasp, release, '
+                          'press and touch with where it happened (compare a fast and a ros '
+                          'episode of one seed)')
     evaluate.add_argument('--no-progress', action='store_true', help='no progress bar')
     evaluate.set_defaults(func=_eval)
 

@@ -16,9 +16,11 @@ from typing import Any
 import numpy as np
 
 from remem_vla_ros.ros.sim_graph import SimGraph, STREAM_HZ
-from remem_vla_ros.sim.evaluation import episode_duration, Outcome, summarize, TAIL_S
+from remem_vla_ros.sim.evaluation import (episode_duration, Outcome, summarize, TAIL_S,
+                                          write_timeline)
 from remem_vla_ros.sim.strip import write_strip
 from remem_vla_ros.sim.tasks import Expert, make_episode
+from remem_vla_ros.sim.timeline import Timeline
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
 CAMERA_TOPIC = '/third_person_camera/color/image_raw'
@@ -68,7 +70,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  log_dir: Path | None = None, strips: Path | None = None,
                  graph: SimGraph | None = None, execute_ticks: int | None = None,
                  seeds: list[int] | None = None,
-                 ddim_steps: int | None = None) -> dict[str, Any]:
+                 ddim_steps: int | None = None,
+                 timelines: Path | None = None) -> dict[str, Any]:
     """:param strips: write an image strip of each episode's third-person view here.
     :param graph: a running SimGraph to use (its policy_node if it has one), e.g. to run
         several tasks on one set of processes; None starts one for these episodes.
@@ -76,7 +79,9 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
         default).
     :param ddim_steps: policy_node's ddim_steps for a graph started here (None: its default,
         the checkpoint's).
-    :param seeds: the episodes' seeds (``episodes`` of them); None: ``seed``, ``seed + 1``, ..."""
+    :param seeds: the episodes' seeds (``episodes`` of them); None: ``seed``, ``seed + 1``, ...
+    :param timelines: write each episode's timeline here, from sim_scene_node's task states
+        (sim/timeline.py; 30 a second, where fast mode's has every control step's changes)."""
     if seeds is not None and len(seeds) != episodes:
         raise ValueError(f'{len(seeds)} seeds for {episodes} episodes')
     if graph is None:
@@ -84,7 +89,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                       policy_parameters=policy_parameters(execute_ticks, ddim_steps),
                       checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
             return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
-                                max_duration_s, log_dir, strips, graph, seeds=seeds)
+                                max_duration_s, log_dir, strips, graph, seeds=seeds,
+                                timelines=timelines)
     from tqdm import tqdm
 
     options = options or {}
@@ -112,6 +118,11 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
             chunks = None
         outcomes.append(Outcome(episode_seed, bool(final['success']), final['cause'],
                                 duration, final, chunks))
+        if timelines is not None:
+            timeline = Timeline()
+            for state in list(graph.states):
+                timeline.add(state)
+            write_timeline(timeline, timelines, task, outcomes[-1], 'ros')
         if film is not None:
             film.write(Path(strips) / f'{task}_{episode_seed}.png',
                        f'{task} seed {episode_seed}: '
@@ -122,9 +133,11 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
     return result
 
 
-# What the real clock did to the policy, from policy_node's /diagnostics (over its last ticks).
+# What the real clock did to the policy, from policy_node's /diagnostics (over its last ticks;
+# the tick counts over its life: how many ticks could not pair the joints with the frames).
 TIMING_KEYS = ('tick_rate_hz', 'latency_ms_p50', 'latency_ms_p99', 'overruns', 'tick_ms_mean',
-               'forward_ms_mean', 'ddim_ms_mean', 'joint_states_age_ms_mean')
+               'forward_ms_mean', 'ddim_ms_mean', 'joint_states_age_ms_mean', 'executed_ticks',
+               'unpaired_ticks')
 
 
 def policy_timing(diagnostics: dict[str, str]) -> dict[str, float]:

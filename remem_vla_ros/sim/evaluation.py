@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, Callable
 
@@ -29,6 +30,7 @@ from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
 from remem_vla_ros.sim.perturbation import Perturbations
 from remem_vla_ros.sim.scene import Scene
 from remem_vla_ros.sim.tasks import Expert, expert_command, make_episode
+from remem_vla_ros.sim.timeline import Timeline
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
 
@@ -140,11 +142,16 @@ class _CheckpointPolicy:
 
     ``latency_s`` > 0 plays policy_node's forward pass in real time: the tick's trajectory and
     gripper command reach the arm that long after its observation, and the controller's clock
-    (read after the model) says so, as policy_node's does."""
+    (read after the model) says so, as policy_node's does. ``frame_age_s`` > 0 plays its
+    cameras: the tick's frames were captured that long before it (``capture``), and with
+    ``pair_by_stamp`` (policy_node's observation.pair_by_stamp) the model gets the arm's state
+    of the capture and the chunk keeps the capture's clock; without it, the newest state at the
+    tick's time."""
 
     def __init__(self, runner, scene: Scene, duration_s: float,
                  on_tick: Callable[..., None] | None = None,
-                 execute_ticks: int | None = None, latency_s: float = 0.0) -> None:
+                 execute_ticks: int | None = None, latency_s: float = 0.0,
+                 frame_age_s: float = 0.0, pair_by_stamp: bool = True) -> None:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
@@ -164,6 +171,13 @@ class _CheckpointPolicy:
         self.on_tick = on_tick
         self.gripper_state = gripper_reading()
         self.in_flight: list[tuple[float, str, Any]] = []    # (due, kind, command)
+        self.frame_age_s = frame_age_s
+        self.pair_by_stamp = pair_by_stamp
+        self.captured: tuple[float, dict[str, np.ndarray], Any] | None = None
+
+    def capture(self, t: float, state) -> None:
+        """The next tick's frames, taken now, with the arm's ``state`` they show."""
+        self.captured = (t, self.scene.frames(), state)
 
     def deliver(self, t: float, arm: MockArm) -> None:
         """Hand the arm the commands due by ``t`` (all of them at once without latency)."""
@@ -178,11 +192,18 @@ class _CheckpointPolicy:
         """One tick on the arm's ``state``; its commands go in flight (see ``deliver``)."""
         from remem_vla_ros.control.controller import TickInputs
         self.observed = t
-        frames = self.scene.frames()
-        gripper = self.gripper_state(float(state.positions[6]))
+        captured_t, frames, shown = self.captured if self.captured is not None else \
+            (t, self.scene.frames(), state)
+        self.captured = None
+        paired = self.pair_by_stamp and captured_t < t
+        seen = shown if paired else state
+        gripper = self.gripper_state(float(seen.positions[6]))
         result = self.controller.tick(TickInputs(
-            now=t, images=frames, ages_s={**{n: 0.0 for n in frames}, 'joint_states': 0.0},
-            joint_positions=state.positions[:6], state=np.append(state.positions[:6], gripper)),
+            now=t, images=frames,
+            ages_s={**{n: t - captured_t for n in frames}, 'joint_states': 0.0},
+            joint_positions=state.positions[:6], state=np.append(seen.positions[:6], gripper),
+            observed_at=captured_t if paired else None,
+            observed_positions=shown.positions[:6] if paired else None),
             want_pop=self.on_tick is not None)
         if self.on_tick is not None:
             self.on_tick(t, frames, result, self.runner)
@@ -200,7 +221,9 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 on_tick: Callable[..., None] | None = None,
                 execute_ticks: int | None = None,
                 perturbations: Perturbations | None = None,
-                command_latency_s: float = 0.0) -> Outcome:
+                command_latency_s: float = 0.0,
+                timeline: Timeline | None = None,
+                frame_age_s: float = 0.0, pair_by_stamp: bool = True) -> Outcome:
     """One closed-loop episode in fast mode.
 
     :param observer: called after every control step with (time, the arm's state, the scene),
@@ -214,9 +237,17 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
     :param command_latency_s: checkpoint policies: each tick's commands reach the arm this
         long after its observation, as policy_node's do after its forward pass in real time
         (0: at the observation, as if the model took no time).
+    :param timeline: record the episode's task states here (sim/timeline.py).
+    :param frame_age_s: checkpoint policies: each tick's frames were captured this long before
+        it, as a camera's reach policy_node (0: rendered at the tick).
+    :param pair_by_stamp: with ``frame_age_s``, give the model the arm's state of the capture
+        and keep the chunk on its clock (policy_node's observation.pair_by_stamp); False: the
+        newest state.
     """
     if command_latency_s < 0:
         raise ValueError(f'command_latency_s must be >= 0, got {command_latency_s}')
+    if not 0 <= frame_age_s < 1.0 / POLICY_HZ:
+        raise ValueError(f'frame_age_s must be in [0, {1.0 / POLICY_HZ}), got {frame_age_s}')
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
     arm = MockArm(MockArmConfig())
@@ -230,14 +261,18 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         if policy == 'expert-chunks':
             runner = _ExpertChunks(scene, kinematics, options)
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
-            task, seed, options, kinematics), on_tick, execute_ticks, command_latency_s)
+            task, seed, options, kinematics), on_tick, execute_ticks, command_latency_s,
+            frame_age_s, pair_by_stamp)
     steps = int(actor.duration * CONTROL_HZ)
     # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
     # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).
     next_tick = 0.0
     state = arm.step(0.0)
+    capture_due = isinstance(actor, _CheckpointPolicy) and frame_age_s > 0
     for k in range(steps):
         t = k / CONTROL_HZ
+        if capture_due and actor.captured is None and t + 1e-9 >= next_tick - frame_age_s:
+            actor.capture(t, state)
         if t + 1e-9 >= next_tick:
             next_tick += 1.0 / POLICY_HZ
             if isinstance(actor, _ExpertPolicy):
@@ -250,6 +285,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         scene.update(state.positions[:6], float(state.positions[6]), 1.0 / CONTROL_HZ)
         if observer is not None:
             observer(t, state, scene)
+        if timeline is not None:
+            timeline.add(scene.state())
     final = scene.state()
     return Outcome(seed, final['success'], final['cause'], actor.duration, final)
 
@@ -259,12 +296,15 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
              progress: bool = True, max_duration_s: float | None = None,
              execute_ticks: int | None = None,
              ddim_steps: int | None = None,
-             command_latency_s: float = 0.0) -> dict[str, Any]:
+             command_latency_s: float = 0.0,
+             timelines: Path | None = None,
+             frame_age_s: float = 0.0, pair_by_stamp: bool = True) -> dict[str, Any]:
     """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result.
 
     :param ddim_steps: checkpoint policies: DDIM steps per chunk (None: the checkpoint's), as
         policy_node's ddim_steps sets them.
-    :param command_latency_s: see ``run_episode``."""
+    :param command_latency_s, frame_age_s, pair_by_stamp: see ``run_episode``.
+    :param timelines: write each episode's timeline here (``write_timeline``)."""
     from tqdm import tqdm
 
     kinematics = UR5Kinematics()
@@ -272,13 +312,30 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
     if policy == 'checkpoint':
         from remem_vla_ros.inference.runner import PolicyRunner
         runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps or 0)
-    outcomes = [run_episode(task, seed + e, policy, options, runner, kinematics, max_duration_s,
-                            execute_ticks=execute_ticks, command_latency_s=command_latency_s)
-                for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress)]
+    outcomes = []
+    for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress):
+        timeline = Timeline() if timelines is not None else None
+        outcomes.append(run_episode(task, seed + e, policy, options, runner, kinematics,
+                                    max_duration_s, execute_ticks=execute_ticks,
+                                    command_latency_s=command_latency_s, timeline=timeline,
+                                    frame_age_s=frame_age_s, pair_by_stamp=pair_by_stamp))
+        if timeline is not None:
+            write_timeline(timeline, timelines, task, outcomes[-1], 'fast')
     result = summarize(task, policy if policy != 'checkpoint' else checkpoint, 'fast', outcomes)
     if command_latency_s:
         result['command_latency_s'] = command_latency_s
+    if frame_age_s:
+        result['frame_age_s'] = frame_age_s
+        result['pair_by_stamp'] = pair_by_stamp
     return result
+
+
+def write_timeline(timeline: Timeline, directory: Path, task: str, outcome: Outcome,
+                   mode: str) -> None:
+    """``directory/<task>_<seed>.json`` and ``.png``, titled with the outcome."""
+    timeline.write(Path(directory) / f'{task}_{outcome.seed}.json',
+                   f'{task} seed {outcome.seed} ({mode}): '
+                   f'{"success" if outcome.success else outcome.cause}')
 
 
 def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dict[str, Any]:

@@ -55,6 +55,7 @@ class Scene:
         return {'task': e.task, 'seed': e.seed, 'instruction': e.instruction,
                 'success': not cause, 'cause': cause, 'chance': e.chance(),
                 'time_s': round(world.time, 3), 'gripper_closed': world.gripper_closed,
+                'tip': [round(float(v), 4) for v in world.tip],
                 'blocks': {b.name: [round(float(v), 4) for v in b.xy] + [b.held]
                            for b in world.blocks},
                 'buttons': {b.name: b.presses for b in world.buttons},

@@ -35,17 +35,35 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     assert timing['tick_rate_hz'] > 0 and timing['tick_ms_mean'] > 0
     for camera in ('wrist', 'third_person'):
         assert 0 <= timing[f'frame_age_ms.{camera}_mean'] < 200
+    # sim_scene_node stamps a frame with the /joint_states stamp of the arm state it shows, so
+    # policy_node pairs the model's joint state with its frames (observation.pair_by_stamp).
+    # A tick whose frames are older than 0.2 s on a loaded machine may not; most must.
+    assert timing['executed_ticks'] > 0
+    assert timing['unpaired_ticks'] < 0.5 * timing['executed_ticks']
 
 
 def test_ros_and_fast_mode_agree_seed_by_seed(tmp_path):
     """The memoryless oracle (its guesses fixed by the seed) through the real processes in
-    real time, and through the core classes on a simulated clock: the same outcomes."""
+    real time, and through the core classes on a simulated clock: the same outcomes, and
+    timelines with the same events at nearly the same times."""
     options = {'delay_s': 0.5}
     ros = main(['eval', '--policy', 'memoryless-oracle', '--task', 'visual', '--mode', 'ros',
                 '--episodes', '3', '--task-option', 'delay_s=0.5', '--json',
-                str(tmp_path / 'ros.json'), '--no-progress'])
+                str(tmp_path / 'ros.json'), '--timeline', str(tmp_path / 'ros'),
+                '--no-progress'])
     assert ros == 0
     ros = json.loads((tmp_path / 'ros.json').read_text())
-    fast = evaluate('visual', 3, 'memoryless-oracle', options=options, progress=False)
+    fast = evaluate('visual', 3, 'memoryless-oracle', options=options, progress=False,
+                    timelines=tmp_path / 'fast')
     assert [(o['success'], o['cause']) for o in ros['outcomes']] == \
         [(o['success'], o['cause']) for o in fast['outcomes']]
+    for seed in range(3):
+        events = {mode: json.loads((tmp_path / mode / f'visual_{seed}.json').read_text())[
+            'events'] for mode in ('ros', 'fast')}
+        assert events['ros'] and [e['event'] for e in events['ros']] == \
+            [e['event'] for e in events['fast']]
+        # The expert streams on the wall clock there, the scene's clock here; task states
+        # come 30 a second there.
+        for in_ros, in_fast in zip(events['ros'], events['fast']):
+            assert in_ros['time_s'] == pytest.approx(in_fast['time_s'], abs=0.3)
+        assert (tmp_path / 'ros' / f'visual_{seed}.png').stat().st_size > 0

@@ -142,14 +142,55 @@ def test_commands_reach_the_arm_a_command_latency_after_the_observation():
         run_episode('spatial', 0, 'expert-chunks', command_latency_s=-0.1)
 
 
-@pytest.mark.parametrize('extra', [['--mode', 'ros'], ['--command-latency', '-0.1'],
-                                   ['--policy', 'expert']])
-def test_a_command_latency_outside_fast_mode_checkpoints_is_refused(tmp_path, capsys, extra):
-    command = ['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--command-latency',
-               '0.1', '--json', str(tmp_path / 'r.json'), '--no-progress']
+@pytest.mark.parametrize('paired', [True, False])
+def test_frames_a_camera_period_old_come_with_the_state_they_show(monkeypatch, paired):
+    """Fast mode with policy_node's cameras played: each tick's frames were captured 32 ms (4
+    control steps) before it. Paired by stamp, the model's joint state is the arm's at the
+    capture, as bag2dataset paired them in training; unpaired, the newest one at the tick."""
+    import math
+
+    from remem_vla_ros.sim import evaluation
+    from remem_vla_ros.sim.evaluation import CONTROL_HZ, POLICY_HZ, run_episode
+    given, arm = [], []
+    infer = evaluation._ExpertChunks.infer
+
+    def recording_infer(self, images, state=None, want_pop=False):
+        given.append(np.asarray(state[:6]).copy())
+        return infer(self, images, state, want_pop)
+    monkeypatch.setattr(evaluation._ExpertChunks, 'infer', recording_infer)
+    outcome = run_episode('spatial', 100_000, 'expert-chunks', execute_ticks=15,
+                          observer=lambda t, state, scene: arm.append(state.positions[:6].copy()),
+                          frame_age_s=0.032, pair_by_stamp=paired)
+    assert outcome.success, outcome.cause
+    # The tick at step k sees the arm as stepped at k - 1; the capture 4 steps earlier.
+    moving = 0
+    for n in range(1, len(given)):
+        k = math.ceil(n * CONTROL_HZ / POLICY_HZ - 1e-6)
+        expected = arm[k - 5] if paired else arm[k - 1]
+        np.testing.assert_allclose(given[n], expected, atol=1e-12, err_msg=f'tick {n}')
+        moving += np.abs(arm[k - 5] - arm[k - 1]).max() > 1e-4
+    assert moving > len(given) / 4            # the two differ while the arm moves
+    with pytest.raises(ValueError, match=r'frame_age_s must be in \[0, 0.1\)'):
+        run_episode('spatial', 0, 'expert-chunks', frame_age_s=0.1)
+
+
+# A fast-mode emulation flag, a good value, a bad one, and the refusal's message.
+EMULATIONS = [('--command-latency', '0.1', '-0.1',
+               '--command-latency S >= 0 is for a checkpoint or expert-chunks in --mode fast'),
+              ('--frame-age', '0.03', '0.1',
+               '--frame-age S in [0, 0.1) is for a checkpoint or expert-chunks in --mode fast')]
+
+
+@pytest.mark.parametrize('flag, good, bad, message', EMULATIONS)
+@pytest.mark.parametrize('why', ['ros mode', 'bad value', 'expert policy'])
+def test_a_fast_mode_emulation_outside_fast_mode_checkpoints_is_refused(
+        tmp_path, capsys, flag, good, bad, message, why):
+    extra = {'ros mode': ['--mode', 'ros'], 'bad value': [flag, bad],
+             'expert policy': ['--policy', 'expert']}[why]
+    command = ['eval', '--policy', 'expert-chunks', '--task', 'spatial', flag, good,
+               '--json', str(tmp_path / 'r.json'), '--no-progress']
     assert main(command + extra) == 2
-    assert '--command-latency S >= 0 is for a checkpoint or expert-chunks in --mode fast' in \
-        capsys.readouterr().err
+    assert message in capsys.readouterr().err
     assert not (tmp_path / 'r.json').exists()
 
 
