@@ -27,7 +27,8 @@ def _demo(args: argparse.Namespace) -> int:
     except FileNotFoundError as error:
         print(f'remem-vla demo: {error}', file=sys.stderr)
         return 2
-    print(f'plot: {Path(args.out) / "demo.png"}, strips: {Path(args.out) / "strips"}/')
+    print(f'plot: {Path(args.out) / "demo.png"}, strips: {Path(args.out) / "strips"}/, '
+          f'timelines: {Path(args.out) / "timelines"}/')
     return 0 if results else 1
 
 

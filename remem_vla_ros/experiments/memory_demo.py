@@ -7,7 +7,9 @@ episodes of the spatial task, the one it was trained on).
 mock_arm_node, sim_scene_node and policy_node run as processes for the whole demo; each task's
 episode resets them through their services and lets policy_node drive in real time. It prints
 success per task and writes OUT/demo.json, OUT/demo.png (success per task against chance) and
-OUT/strips/<task>_<seed>.png (the third-person view once a second). Its episodes take turns
+OUT/strips/<task>_<seed>.png (the third-person view once a second) and
+OUT/timelines/<task>_<seed>.json and .png (the fingertip, the gripper, and every grasp, release
+and press with where it happened: sim/timeline.py). Its episodes take turns
 over the answers memory must give (sim/tasks/balanced.py): the spatial demo puts the block back
 on the left, middle and right pads, not on one pad three times.
 """
@@ -50,6 +52,7 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
         for task in tasks:
             result = evaluate_ros(task, episodes, 'checkpoint', checkpoint=checkpoint,
                                   progress=progress, strips=out / 'strips', graph=graph,
+                                  timelines=out / 'timelines',
                                   seeds=balanced_seeds(task, episodes, DEMO_SEED))
             results[task] = result
             print(f'{task:>13}: {result["success_rate"]:.0%} success over {episodes} '

@@ -28,6 +28,10 @@ def test_the_demo_runs_the_closed_loop_and_writes_plot_and_strips(tmp_path, caps
         <= POLICY_HZ * outcome['duration_s'] + 2
     assert (tmp_path / 'demo/demo.png').stat().st_size > 0
     assert (tmp_path / 'demo/strips/visual_200000.png').stat().st_size > 0
+    timeline = json.loads((tmp_path / 'demo/timelines/visual_200000.json').read_text())
+    assert timeline['title'] == 'visual seed 200000 (ros): no coloured block touched'
+    assert timeline['samples'][-1]['time_s'] >= outcome['duration_s'] - 0.1
+    assert (tmp_path / 'demo/timelines/visual_200000.png').stat().st_size > 0
 
 
 def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
