@@ -142,16 +142,15 @@ class _CheckpointPolicy:
 
     ``latency_s`` > 0 plays policy_node's forward pass in real time: the tick's trajectory and
     gripper command reach the arm that long after its observation, and the controller's clock
-    (read after the model) says so, as policy_node's does. ``frame_age_s`` > 0 plays its
-    cameras: the tick's frames were captured that long before it (``capture``), and with
-    ``pair_by_stamp`` (policy_node's observation.pair_by_stamp) the model gets the arm's state
-    of the capture and the chunk keeps the capture's clock; without it, the newest state at the
-    tick's time."""
+    (read after the model) says so, as policy_node's does. ``capture`` before a tick plays its
+    cameras: that tick's frames are the ones captured then, and with ``pair_by_stamp``
+    (policy_node's observation.pair_by_stamp) the model gets the arm's state of the capture
+    and the chunk keeps the capture's clock; without it, the newest state at the tick."""
 
     def __init__(self, runner, scene: Scene, duration_s: float,
                  on_tick: Callable[..., None] | None = None,
                  execute_ticks: int | None = None, latency_s: float = 0.0,
-                 frame_age_s: float = 0.0, pair_by_stamp: bool = True) -> None:
+                 pair_by_stamp: bool = True) -> None:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
@@ -171,7 +170,6 @@ class _CheckpointPolicy:
         self.on_tick = on_tick
         self.gripper_state = gripper_reading()
         self.in_flight: list[tuple[float, str, Any]] = []    # (due, kind, command)
-        self.frame_age_s = frame_age_s
         self.pair_by_stamp = pair_by_stamp
         self.captured: tuple[float, dict[str, np.ndarray], Any] | None = None
 
@@ -262,7 +260,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
             runner = _ExpertChunks(scene, kinematics, options)
         actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
             task, seed, options, kinematics), on_tick, execute_ticks, command_latency_s,
-            frame_age_s, pair_by_stamp)
+            pair_by_stamp)
     steps = int(actor.duration * CONTROL_HZ)
     # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
     # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).
