@@ -4,7 +4,7 @@
 
 bag2dataset pairs every frame with the latest joint state at or before its grid time, so a
 training sample shows frames and joints of one instant. In real time a tick's newest frames
-are tens of ms older than its newest joint state (a camera period plus transport: 20-40 ms on
+are tens of ms older than its newest joint state (a camera period plus transport: 19-32 ms on
 the simulated graph, BENCHMARKS.md fifteenth attempt), and a moving arm is elsewhere in the
 frames than in the joints. So the tick pairs the frames with the joint state of their capture
 stamp, and the controller keeps the chunk on that instant's clock. Pure: no ROS.

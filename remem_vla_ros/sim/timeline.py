@@ -7,7 +7,7 @@ Built from task states (sim/scene.py's ``Scene.state``: what sim_scene_node publ
 event: when the gripper closed and where the tip was, which block it took, where it let go,
 which button it pressed. Why this exists: two modes that agree on the outcome rate can fail
 differently (BENCHMARKS.md fifteenth attempt: in real time the re-grasp at the centre came
-down 3.5 cm beside the block).
+down 3.7 cm beside the block).
 """
 from __future__ import annotations
 
