@@ -216,18 +216,18 @@ def _eval(args: argparse.Namespace) -> int:
         print('remem-vla eval: give --checkpoint DIR, or --policy '
               'expert|memoryless-oracle|expert-chunks', file=sys.stderr)
         return 2
-    if args.command_latency is not None and (args.mode == 'ros' or args.command_latency < 0
-                                             or args.policy not in ('checkpoint',
-                                                                    'expert-chunks')):
-        print('remem-vla eval: --command-latency S >= 0 is for a checkpoint or expert-chunks '
-              'in --mode fast (in ros mode the latency is the real one)', file=sys.stderr)
-        return 2
-    if args.frame_age is not None and (args.mode == 'ros' or not 0 <= args.frame_age < 0.1
-                                       or args.policy not in ('checkpoint', 'expert-chunks')):
-        print('remem-vla eval: --frame-age S in [0, 0.1) is for a checkpoint or expert-chunks '
-              'in --mode fast (in ros mode the frames are as old as the graph makes them)',
-              file=sys.stderr)
-        return 2
+    # Fast mode's plays of real time: flag, value, its check, what it allows, why not in ros.
+    emulations = (
+        ('--command-latency', args.command_latency, lambda v: v >= 0, 'S >= 0',
+         'the latency is the real one'),
+        ('--frame-age', args.frame_age, lambda v: 0 <= v < 0.1, 'S in [0, 0.1)',
+         'the frames are as old as the graph makes them'))
+    for flag, value, valid, allowed, real in emulations:
+        if value is not None and (args.mode == 'ros' or not valid(value)
+                                  or args.policy not in ('checkpoint', 'expert-chunks')):
+            print(f'remem-vla eval: {flag} {allowed} is for a checkpoint or expert-chunks in '
+                  f'--mode fast (in ros mode {real})', file=sys.stderr)
+            return 2
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
