@@ -45,6 +45,9 @@ policy_node:
       rate_hz: 50.0
       lookahead_s: 0.1
       first_point_s: 0.1
+      # true when the UR driver's controller_manager runs on this machine (one clock): each
+      # trajectory then runs on the schedule it was planned on, not from its receipt.
+      stamp_trajectories: false
       compensate_latency: true
     observation:
       pair_by_stamp: true

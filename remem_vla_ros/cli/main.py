@@ -23,7 +23,8 @@ def _demo(args: argparse.Namespace) -> int:
     try:
         results = run_demo(args.checkpoint, args.tasks, Path(args.out), args.episodes,
                            progress=not args.no_progress, execute_ticks=args.execute_ticks,
-                           ddim_steps=args.ddim_steps)
+                           ddim_steps=args.ddim_steps,
+                           stamp_trajectories=args.stamp_trajectories)
     except FileNotFoundError as error:
         print(f'remem-vla demo: {error}', file=sys.stderr)
         return 2
@@ -228,6 +229,11 @@ def _eval(args: argparse.Namespace) -> int:
             print(f'remem-vla eval: {flag} {allowed} is for a checkpoint or expert-chunks in '
                   f'--mode fast (in ros mode {real})', file=sys.stderr)
             return 2
+    if args.stamp_trajectories is not None and (args.mode != 'ros'
+                                                or args.policy != 'checkpoint'):
+        print('remem-vla eval: --[no-]stamp-trajectories sets policy_node\'s parameter: a '
+              'checkpoint in --mode ros', file=sys.stderr)
+        return 2
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
@@ -239,6 +245,7 @@ def _eval(args: argparse.Namespace) -> int:
     extra = {}
     if args.mode == 'ros':
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run
+        extra = {'stamp_trajectories': args.stamp_trajectories}
     else:
         run = evaluate
         extra = {'command_latency_s': args.command_latency or 0.0,
@@ -416,6 +423,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument('--ddim-steps', type=int, metavar='N', default=steps,
                       help=f'DDIM steps per action chunk (policy_node\'s ddim_steps; default '
                       f'{steps}, where the committed checkpoint ticks at 10 Hz on 2 CPU cores)')
+    stamped = memory_demo.DEFAULT_STAMP_TRAJECTORIES
+    demo.add_argument('--stamp-trajectories', action=argparse.BooleanOptionalAction,
+                      default=stamped,
+                      help='policy_node\'s smoothing.stamp_trajectories: the arm runs each '
+                      'trajectory on the schedule it was planned on, as with a UR driver on '
+                      f'the policy\'s machine (default {"on" if stamped else "off"})')
     demo.add_argument('--out', default='demo', help='output directory (demo)')
     demo.add_argument('--no-progress', action='store_true', help='no progress bars')
     demo.set_defaults(func=_demo)
@@ -579,6 +592,11 @@ def build_parser() -> argparse.ArgumentParser:
                           'frames\' capture and keep the chunk on its clock, as policy_node\'s '
                           'observation.pair_by_stamp (default); --no-pair-by-stamp: the newest '
                           'state')
+    evaluate.add_argument('--stamp-trajectories', action=argparse.BooleanOptionalAction,
+                          default=None,
+                          help='ros mode: policy_node\'s smoothing.stamp_trajectories (the '
+                          'arm runs each trajectory on the schedule it was planned on, not from '
+                          'its receipt; default: the node\'s default, off)')
     evaluate.add_argument('--seed', type=int, default=0, help='first seed (0)')
     add_task_options(evaluate)
     evaluate.add_argument('--json', metavar='OUT', help='write the full result here (and a '

@@ -91,6 +91,7 @@ class TickInputs:
 @dataclass
 class TickResult:
     trajectory: Trajectory | None = None        # publish this (may be a braking one)
+    trajectory_start: float | None = None       # its t = 0 on the controller's clock
     gripper: float | None = None                # publish this command
     hold: str | None = None                     # why nothing new was executed
     chunk: np.ndarray | None = None
@@ -158,7 +159,7 @@ class PolicyController:
         trajectory = brake(self.commanded_motion(now, self.measured), self.config.smoothing)
         self.commanded = _Commanded(trajectory, now)
         self.braking = True
-        return TickResult(trajectory=trajectory, hold=reason)
+        return TickResult(trajectory=trajectory, trajectory_start=now, hold=reason)
 
     def tick(self, inputs: TickInputs, want_pop: bool = False) -> TickResult:
         now = inputs.now
@@ -231,6 +232,7 @@ class PolicyController:
         self.commanded = _Commanded(trajectory, now, chunk)
         self.braking = False
         result.trajectory = trajectory
+        result.trajectory_start = now
         result.gripper = self._command_gripper(chunk, 0, now)
         self.counters['executed'] += 1
         return result

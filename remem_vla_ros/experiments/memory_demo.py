@@ -29,14 +29,22 @@ DEFAULT_EXECUTE_TICKS = 15
 # clock it was trained on), and in fast mode it scored no worse (33 of 60 against 27 of 60;
 # BENCHMARKS.md, "thirteenth attempt").
 DEFAULT_DDIM_STEPS = 5
+# The demo's nodes share this machine's clock, as a UR driver's controller_manager on the
+# policy's machine does: policy_node stamps each trajectory with its planned start, and the
+# arm keeps that schedule (zero stamps lagged it by the 20-30 ms from plan to receipt and lost
+# the right pad nearly always in real time; BENCHMARKS.md, "sixteenth attempt").
+DEFAULT_STAMP_TRAJECTORIES = True
 DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's evaluation used
 
 
 def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
              progress: bool = True, execute_ticks: int | None = None,
-             ddim_steps: int | None = None) -> dict[str, Any]:
+             ddim_steps: int | None = None, stamp_trajectories: bool | None = None
+             ) -> dict[str, Any]:
     """:param execute_ticks: policy_node's execute_ticks (None: its default).
-    :param ddim_steps: policy_node's ddim_steps (None: its default, the checkpoint's)."""
+    :param ddim_steps: policy_node's ddim_steps (None: its default, the checkpoint's).
+    :param stamp_trajectories: policy_node's smoothing.stamp_trajectories (None: its
+        default)."""
     from remem_vla_ros.ros.graph_evaluation import evaluate_ros, policy_parameters
     from remem_vla_ros.ros.sim_graph import SimGraph
     from remem_vla_ros.sim.tasks.balanced import balanced_seeds
@@ -48,7 +56,8 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     with SimGraph(tasks[0], log_dir=out / 'logs', checkpoint=checkpoint,
-                  policy_parameters=policy_parameters(execute_ticks, ddim_steps)) as graph:
+                  policy_parameters=policy_parameters(execute_ticks, ddim_steps,
+                                                      stamp_trajectories)) as graph:
         for task in tasks:
             result = evaluate_ros(task, episodes, 'checkpoint', checkpoint=checkpoint,
                                   progress=progress, strips=out / 'strips', graph=graph,

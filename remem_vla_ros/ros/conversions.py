@@ -27,6 +27,10 @@ def _sec_nanosec(seconds: float) -> dict:
     return dict(zip(('sec', 'nanosec'), divmod(int(round(seconds * 1e9)), 1_000_000_000)))
 
 
+def ns_to_time(ns: int) -> Time:
+    return Time(**dict(zip(('sec', 'nanosec'), divmod(int(ns), 1_000_000_000))))
+
+
 def seconds_to_time(seconds: float) -> Time:
     return Time(**_sec_nanosec(seconds))
 

@@ -57,10 +57,11 @@ class _Filmstrip:
         write_strip(path, self.frames, title)
 
 
-def policy_parameters(execute_ticks: int | None,
-                      ddim_steps: int | None = None) -> dict[str, Any]:
+def policy_parameters(execute_ticks: int | None, ddim_steps: int | None = None,
+                      stamp_trajectories: bool | None = None) -> dict[str, Any]:
     """policy_node's parameters for a graph started here (None: the node's default)."""
-    given = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps}
+    given = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps,
+             'smoothing.stamp_trajectories': stamp_trajectories}
     return {name: value for name, value in given.items() if value is not None}
 
 
@@ -71,7 +72,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  graph: SimGraph | None = None, execute_ticks: int | None = None,
                  seeds: list[int] | None = None,
                  ddim_steps: int | None = None,
-                 timelines: Path | None = None) -> dict[str, Any]:
+                 timelines: Path | None = None,
+                 stamp_trajectories: bool | None = None) -> dict[str, Any]:
     """:param strips: write an image strip of each episode's third-person view here.
     :param graph: a running SimGraph to use (its policy_node if it has one), e.g. to run
         several tasks on one set of processes; None starts one for these episodes.
@@ -79,6 +81,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
         default).
     :param ddim_steps: policy_node's ddim_steps for a graph started here (None: its default,
         the checkpoint's).
+    :param stamp_trajectories: policy_node's smoothing.stamp_trajectories for a graph started
+        here (None: its default).
     :param seeds: the episodes' seeds (``episodes`` of them); None: ``seed``, ``seed + 1``, ...
     :param timelines: write each episode's timeline here, from sim_scene_node's task states
         (sim/timeline.py; 30 a second, where fast mode's has every control step's changes)."""
@@ -86,7 +90,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
         raise ValueError(f'{len(seeds)} seeds for {episodes} episodes')
     if graph is None:
         with SimGraph(task, log_dir=log_dir,
-                      policy_parameters=policy_parameters(execute_ticks, ddim_steps),
+                      policy_parameters=policy_parameters(execute_ticks, ddim_steps,
+                                                          stamp_trajectories),
                       checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
             return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
                                 max_duration_s, log_dir, strips, graph, seeds=seeds,
@@ -130,6 +135,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
     result = summarize(task, policy if policy != 'checkpoint' else checkpoint, 'ros', outcomes)
     if policy == 'checkpoint':
         result['policy_timing'] = policy_timing(graph.policy_diagnostics)
+        result['policy_parameters'] = dict(graph.policy_parameters)     # beyond its defaults
+        result['arm'] = {k: float(v) for k, v in graph.arm_diagnostics.items() if k in ARM_KEYS}
     return result
 
 
@@ -137,7 +144,11 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
 # the tick counts over its life: how many ticks could not pair the joints with the frames).
 TIMING_KEYS = ('tick_rate_hz', 'latency_ms_p50', 'latency_ms_p99', 'overruns', 'tick_ms_mean',
                'forward_ms_mean', 'ddim_ms_mean', 'joint_states_age_ms_mean', 'executed_ticks',
-               'unpaired_ticks')
+               'unpaired_ticks', 'late_stamps')
+
+
+# What the mock arm saw of the commands: its rejections, and how late stamped ones arrived.
+ARM_KEYS = ('accepted', 'rejected_total', 'stamp_delay_ms_mean', 'stamp_delay_ms_max')
 
 
 def policy_timing(diagnostics: dict[str, str]) -> dict[str, float]:

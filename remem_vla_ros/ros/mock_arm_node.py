@@ -13,6 +13,7 @@ update loop; subscriptions and the service run in the executor. All logic is in 
 """
 from __future__ import annotations
 
+from collections import deque
 import math
 import sys
 import threading
@@ -21,6 +22,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -116,6 +118,9 @@ class MockArmNode(Node):
         self._overruns = 0
         self._cycles = 0
         self._gripper_rejected = 0
+        # How long after its stamp each stamped trajectory arrived, s: the sender's plan to
+        # our receipt (policy_node's smoothing.stamp_trajectories), which a zero stamp hides.
+        self._stamp_delays: deque[float] = deque(maxlen=200)
 
         self._joint_states = self.create_publisher(JointState, '/joint_states', 10)
         self._tool0_pose = self.create_publisher(PoseStamped, '~/tool0_pose', 10)
@@ -143,6 +148,8 @@ class MockArmNode(Node):
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         command = trajectory_command_from_msg(msg)
+        if command.stamp:
+            self._stamp_delays.append(self._now() - command.stamp)
         with self._lock:
             try:
                 self._arm.set_trajectory(command, self._now())
@@ -176,6 +183,10 @@ class MockArmNode(Node):
                 'loop_overruns': self._overruns,
                 'moving': self._arm.controller.is_moving(self._now()),
             }
+            if self._stamp_delays:
+                delays = np.array(self._stamp_delays) * 1e3
+                values['stamp_delay_ms_mean'] = round(float(delays.mean()), 2)
+                values['stamp_delay_ms_max'] = round(float(delays.max()), 2)
             cycles = self._cycles
         then, then_cycles = self._last_diagnostics
         now = time.monotonic()

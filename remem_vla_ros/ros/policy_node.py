@@ -6,7 +6,8 @@ Interface:
 - subscribes the cameras (sensor_msgs/Image or CompressedImage, sensor-data QoS), /joint_states,
   and ``~/instruction`` (std_msgs/String: the instruction for the next episode);
 - publishes ``/scaled_joint_trajectory_controller/joint_trajectory`` (JointTrajectory, zero
-  stamp, all six joints, ends at rest), the gripper command (Float64MultiArray, on change),
+  stamp or, with smoothing.stamp_trajectories, its planned start; all six joints, ends at
+  rest), the gripper command (Float64MultiArray, on change),
   /diagnostics, ``~/action_chunk`` (the raw chunk, Float64MultiArray K x 7) and
   ``~/past_frame_prediction`` (the POP image, computed only while someone subscribes);
 - serves ``~/reset_episode`` (std_srvs/Trigger) and ``~/enable`` (std_srvs/SetBool).
@@ -36,12 +37,14 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from remem_vla_ros.bag.images import ImageError, decode, square_resize
-from remem_vla_ros.control.controller import ControllerConfig, PolicyController, TickInputs
+from remem_vla_ros.control.controller import (ControllerConfig, PolicyController, TickInputs,
+                                              TickResult)
 from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.control.observation import JointHistory, observed_instant
 from remem_vla_ros.control.safety import SafetyConfig
 from remem_vla_ros.control.smoothing import SmoothingConfig, Trajectory
-from remem_vla_ros.ros.conversions import joints_from_msg, seconds_to_duration, time_to_ns
+from remem_vla_ros.ros.conversions import (joints_from_msg, ns_to_time, seconds_to_duration,
+                                           time_to_ns)
 from remem_vla_ros.ros.node_main import run_node
 from remem_vla_ros.ros.parameters import (
     declare_parameters, ParameterError, parameters_help, ParameterSpec)
@@ -138,6 +141,14 @@ PARAMETERS = (
     ParameterSpec('smoothing.first_point_s', 0.1, 'first published point this far ahead: the '
                   'controller bridges to it from its own command (absorbs delivery delay)',
                   min_value=0.0, max_value=1.0),
+    ParameterSpec('smoothing.stamp_trajectories', False, 'stamp each trajectory with the '
+                  'instant it was planned from, so the controller runs it on this node\'s '
+                  'clock rather than from its receipt (a zero stamp makes the arm lag every '
+                  'plan by the publish and delivery delay: BENCHMARKS.md). Only for a '
+                  'controller on this node\'s clock (controller_manager on this machine, or '
+                  'one synchronised well inside smoothing.first_point_s); a trajectory '
+                  'published too late to leave the controller 20 ms of bridge gets a zero '
+                  'stamp (counted as late_stamps)'),
     ParameterSpec('smoothing.compensate_latency', _CONTROL.compensate_latency,
                   'keep each chunk on its observation\'s '
                   'clock: actions due their times after the tick\'s start (its frames\' '
@@ -214,21 +225,36 @@ def validate(values: dict[str, Any], info) -> float:
     return rate
 
 
-def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_s: float
-                   ) -> JointTrajectory:
-    """The JTC's accepted form: zero stamp (start now), all joints, p/v/a, ends at rest.
+def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_s: float,
+                   stamp_ns: int = 0) -> JointTrajectory:
+    """The JTC's accepted form: all joints, p/v/a, ends at rest; stamped ``stamp_ns`` (ROS
+    time of the trajectory's t = 0; 0: start on receipt).
 
-    Points before ``first_point_s`` are left out: a zero stamp starts the trajectory when the
-    controller receives it, and the controller bridges from its own command to the first point.
-    A bridge of a few ms would turn any delay in delivery (where the controller already is vs
-    where we assumed) into a velocity spike the controller rejects; over 0.1 s it is smooth.
+    Points before ``first_point_s`` are left out: the controller bridges from its own command
+    to the first point, from the moment it receives the trajectory. A bridge of a few ms would
+    turn any delay in delivery (where the controller already is vs where we assumed) into a
+    velocity spike the controller rejects; over 0.1 s it is smooth.
     """
     msg = JointTrajectory(joint_names=list(joints))
+    msg.header.stamp = ns_to_time(stamp_ns)
     for t, q, qd, qdd in zip(*trajectory.published(first_point_s)):
         msg.points.append(JointTrajectoryPoint(
             positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
             time_from_start=seconds_to_duration(float(t))))
     return msg
+
+
+# A stamped trajectory leaves the controller at least this long to bridge into its first point.
+MIN_BRIDGE_S = 0.02
+
+
+def trajectory_stamp_ns(now_ns: int, since_start_s: float, first_point_s: float) -> int:
+    """The stamp of a trajectory that started ``since_start_s`` ago (its t = 0, on the ROS
+    clock that reads ``now_ns`` now), or 0 (start on receipt) when its first published point
+    is due within MIN_BRIDGE_S: the controller would have to rush into it, or jump."""
+    if not 0.0 <= since_start_s <= first_point_s - MIN_BRIDGE_S:
+        return 0
+    return now_ns - round(since_start_s * 1e9)
 
 
 class _Latest:
@@ -330,6 +356,7 @@ class PolicyNode(Node):
         self.create_service(Trigger, '~/reset_episode', self._on_reset)
         self.create_service(SetBool, '~/enable', self._on_enable)
         self.ticks = 0
+        self.late_stamps = 0
         self.overruns = 0
         self.overruns_in_a_row = 0
         self.latencies: deque[float] = deque(maxlen=200)
@@ -440,8 +467,7 @@ class PolicyNode(Node):
                 self.get_logger().error(f'tick failed, holding: {error!r}')
                 with self.lock:
                     held = self.controller.hold(time.monotonic(), 'tick_failed')
-                if held.trajectory is not None:
-                    self._publish(held.trajectory)
+                self._publish(held)
             deadline += period
             delay = deadline - time.monotonic()
             if delay > 0:
@@ -480,8 +506,7 @@ class PolicyNode(Node):
                 self.runner.snapshot(self.persistence)
             step = self.runner.step
         publish_started = time.monotonic()
-        if result.trajectory is not None:
-            self._publish(result.trajectory)
+        self._publish(result)
         if result.gripper is not None:
             self.gripper_pub.publish(Float64MultiArray(data=[result.gripper]))
         if result.chunk is not None:
@@ -514,17 +539,27 @@ class PolicyNode(Node):
         else:
             self.overruns_in_a_row = 0
 
-    def _publish(self, trajectory: Trajectory) -> None:
-        self.trajectory_pub.publish(trajectory_msg(trajectory, self.joints, self.first_point_s))
+    def _publish(self, result: TickResult) -> None:
+        """Publish the result's trajectory, if it has one; stamped with its start (see
+        smoothing.stamp_trajectories), the controller's clock being time.monotonic."""
+        if result.trajectory is None:
+            return
+        stamp_ns = 0
+        if self.values['smoothing.stamp_trajectories']:
+            now_ns = self.get_clock().now().nanoseconds
+            stamp_ns = trajectory_stamp_ns(now_ns, time.monotonic() - result.trajectory_start,
+                                           self.first_point_s)
+            if stamp_ns == 0:
+                self.late_stamps += 1
+        self.trajectory_pub.publish(trajectory_msg(result.trajectory, self.joints,
+                                                   self.first_point_s, stamp_ns))
 
     # -- services ------------------------------------------------------------------------------
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
         with self.lock:
-            held = self.controller.hold(time.monotonic(), 'reset')
-            if held.trajectory is not None:
-                self._publish(held.trajectory)
+            self._publish(self.controller.hold(time.monotonic(), 'reset'))
             # The seed is read here, not at start: with one noise stream for every episode,
             # scenes that differ only by their seed would replay the same rollout.
             self.runner.reset(self.pending_instruction,
@@ -543,9 +578,7 @@ class PolicyNode(Node):
         with self.lock:
             self.controller.enabled = request.data
             if not request.data:
-                held = self.controller.hold(time.monotonic(), 'disabled')
-                if held.trajectory is not None:
-                    self._publish(held.trajectory)
+                self._publish(self.controller.hold(time.monotonic(), 'disabled'))
         response.success = True
         response.message = 'executing' if request.data else 'holding'
         return response
@@ -572,6 +605,7 @@ class PolicyNode(Node):
                   'clamped_targets': counters.get('clamped', 0),
                   'executed_ticks': counters.get('executed', 0),
                   'unpaired_ticks': counters.get('unpaired', 0),
+                  'late_stamps': self.late_stamps,
                   **{k: v for k, v in counters.items() if k.startswith(('stale.', 'hold.'))}}
         if self.parts:
             for key in dict.fromkeys(k for p in self.parts for k in p):

@@ -59,6 +59,7 @@ class SimGraph:
         self.states: list[dict] = []
         self.chunks = 0
         self.policy_diagnostics: dict[str, str] = {}    # policy_node's latest /diagnostics
+        self.arm_diagnostics: dict[str, str] = {}       # and mock_arm_node's
         self._stack = ExitStack()
 
     def __enter__(self) -> SimGraph:
@@ -129,6 +130,8 @@ class SimGraph:
         for status in msg.status:
             if status.name == 'policy_node: policy':
                 self.policy_diagnostics = {kv.key: kv.value for kv in status.values}
+            elif status.name == 'mock_arm_node: trajectory controller':
+                self.arm_diagnostics = {kv.key: kv.value for kv in status.values}
 
     def _first_chunk(self) -> None:
         """Enable the policy once and wait for its first chunk: then its cameras and joint

@@ -165,8 +165,10 @@ def test_a_late_chunk_keeps_the_observations_clock_and_anchor(monkeypatch, compe
     anchor = at_observation if compensate else at_start
     np.testing.assert_allclose(reference_q[1:], result.chunk[:, :6] + (anchor - HOME),
                                atol=1e-9)
-    # The trajectory starts where the arm is commanded when it is published, either way.
+    # The trajectory starts where the arm is commanded when it is published, either way, and
+    # says when that is (policy_node's stamp with smoothing.stamp_trajectories).
     np.testing.assert_allclose(result.trajectory.start.q, at_start, atol=1e-12)
+    assert result.trajectory_start == pytest.approx(0.3 + late)
 
 
 def test_a_chunk_keeps_the_frames_capture_clock_and_the_joints_paired_with_them(monkeypatch):
@@ -321,6 +323,7 @@ def test_holding_never_commands_a_jump(reason):
     result = controller.tick(inputs(0.05, camera_age=9.0 if reason == 'stale' else 0.0))
     # The braking trajectory starts from the motion the arm was commanded at that moment.
     assert np.abs(result.trajectory.q[0] - result.trajectory.start.q).max() < 0.05
+    assert result.trajectory_start == 0.05
 
 
 def test_a_ruckig_failure_holds_instead_of_raising(monkeypatch):

@@ -16,7 +16,7 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     out = tmp_path / 'ros.json'
     assert main(['eval', '--checkpoint', str(checkpoint), '--task', 'visual', '--mode', 'ros',
                  '--episodes', '1', '--max-duration', '3', '--json', str(out),
-                 '--no-progress']) == 0
+                 '--stamp-trajectories', '--no-progress']) == 0
     result = json.loads(out.read_text())
     assert result['mode'] == 'ros' and result['episodes'] == 1
     outcome = result['outcomes'][0]
@@ -40,6 +40,14 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     # A tick whose frames are older than 0.2 s on a loaded machine may not; most must.
     assert timing['executed_ticks'] > 0
     assert timing['unpaired_ticks'] < 0.5 * timing['executed_ticks']
+    # --stamp-trajectories reached policy_node: it reports how many it could not stamp.
+    assert result['policy_parameters']['smoothing.stamp_trajectories'] is True
+    assert timing['late_stamps'] < 0.5 * timing['executed_ticks']
+    # The mock arm took every trajectory, each on its stamp: planned, then received within
+    # the tick's period (what a zero stamp would have added to the arm's lag).
+    arm = result['arm']
+    assert arm['accepted'] > 0 and arm['rejected_total'] == 0
+    assert 0 < arm['stamp_delay_ms_mean'] <= arm['stamp_delay_ms_max'] < 100
 
 
 def test_ros_and_fast_mode_agree_seed_by_seed(tmp_path):

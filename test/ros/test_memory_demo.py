@@ -69,13 +69,16 @@ def test_the_demo_hands_execute_and_ddim_steps_to_policy_node_and_its_seeds_to_t
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'a', episodes=3,
                          execute_ticks=15)
     memory_demo.run_demo(str(checkpoint), ['spatial'], tmp_path / 'b')
-    for extra in ([], ['--ddim-steps', '7']):
+    for extra in ([], ['--ddim-steps', '7', '--no-stamp-trajectories']):
         assert main(['demo', '--checkpoint', str(checkpoint), '--episodes', '1', *extra,
                      '--out', str(tmp_path / 'c'), '--no-progress']) == 0
     ticks = memory_demo.DEFAULT_EXECUTE_TICKS
+    stamped = {'smoothing.stamp_trajectories': memory_demo.DEFAULT_STAMP_TRAJECTORIES}
     assert started == [{'execute_ticks': 15}, {},
-                       {'execute_ticks': ticks, 'ddim_steps': memory_demo.DEFAULT_DDIM_STEPS},
-                       {'execute_ticks': ticks, 'ddim_steps': 7}]
+                       {'execute_ticks': ticks, 'ddim_steps': memory_demo.DEFAULT_DDIM_STEPS,
+                        **stamped},
+                       {'execute_ticks': ticks, 'ddim_steps': 7,
+                        'smoothing.stamp_trajectories': False}]
     assert seeds == [balanced_seeds('spatial', 3, memory_demo.DEMO_SEED)] + \
         [[memory_demo.DEMO_SEED]] * 3
 

@@ -19,6 +19,7 @@ from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.ros.graph import call_service, wait_for_service
+from remem_vla_ros.ros.policy_node import trajectory_stamp_ns
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
 
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
@@ -63,9 +64,10 @@ class Rig:
         self.image = image
         node.create_timer(0.05, self._publish_cameras)
         self.trajectories = []
+        self.received_ns = []       # when each trajectory arrived, ROS time
         node.create_subscription(JointTrajectory,
                                  '/scaled_joint_trajectory_controller/joint_trajectory',
-                                 self.trajectories.append, 100)
+                                 self._on_trajectory, 100)
         self.chunks = []
         node.create_subscription(Float64MultiArray, '/policy_node/action_chunk',
                                  lambda m: self.chunks.append(np.array(m.data).reshape(-1, 7)),
@@ -78,6 +80,10 @@ class Rig:
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.reset = node.create_client(Trigger, '/policy_node/reset_episode')
         self.enable = node.create_client(SetBool, '/policy_node/enable')
+
+    def _on_trajectory(self, msg):
+        self.received_ns.append(self.ros.node.get_clock().now().nanoseconds)
+        self.trajectories.append(msg)
 
     def _publish_cameras(self):
         if not self.publishing:
@@ -121,9 +127,10 @@ def start(launch, checkpoint, *params):
     return launch('policy_node', *args)
 
 
-def check_trajectory(msg):
+def check_trajectory(msg, stamped=False):
     assert msg.joint_names == list(UR_JOINT_NAMES)
-    assert msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0
+    if not stamped:
+        assert msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0
     t = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
     assert t[0] > 0 and np.all(np.diff(t) > 0)
     qd = np.array([p.velocities for p in msg.points])
@@ -227,6 +234,33 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     count = len(rig.trajectories)
     ros.spin_for(1.0)
     assert len(rig.trajectories) == count
+
+
+def test_a_trajectory_is_stamped_with_its_start_unless_too_late_to_bridge():
+    now = 1_000_000_000_000
+    assert trajectory_stamp_ns(now, 0.004, 0.1) == now - 4_000_000
+    assert trajectory_stamp_ns(now, 0.08, 0.1) == now - 80_000_000    # 20 ms of bridge left
+    assert trajectory_stamp_ns(now, 0.081, 0.1) == 0
+    assert trajectory_stamp_ns(now, -0.001, 0.1) == 0       # a clock that went backwards
+
+
+def test_stamped_trajectories_start_when_planned_and_the_arm_follows(ros, launch, checkpoint):
+    rig = Rig(ros)
+    start(launch, checkpoint, 'auto_start:=true', 'smoothing.stamp_trajectories:=true')
+    rig.wait(lambda: len(rig.trajectories) >= 10, '10 trajectories from policy_node', 60)
+    rig.wait(lambda: rig.arm_stats('accepted') >= 10, 'the arm accepting trajectories')
+    assert rig.arm_stats('rejected_total') == 0
+    rig.wait(lambda: rig.states and np.all(rig.states[-1] - HOME > 0.03),
+             'the arm moving along the chunks')
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in rig.trajectories]
+    for msg in rig.trajectories:
+        check_trajectory(msg, stamped=True)
+    # Stamped with the instant each was planned: before it arrived, by the smoothing, the
+    # publish and the delivery (a zero stamp is a trajectory published too late to stamp).
+    late = [(r - s) * 1e-9 for s, r in zip(stamps, rig.received_ns) if s]
+    assert len(late) >= 0.8 * len(stamps)
+    assert 0 < min(late) and max(late) < 0.5
+    rig.wait(lambda: rig.policy('late_stamps', '').isdigit(), 'late_stamps on /diagnostics')
 
 
 def test_killed_mid_motion_the_arm_stops_by_itself(ros, launch, checkpoint):

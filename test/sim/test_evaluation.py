@@ -194,6 +194,16 @@ def test_a_fast_mode_emulation_outside_fast_mode_checkpoints_is_refused(
     assert not (tmp_path / 'r.json').exists()
 
 
+@pytest.mark.parametrize('extra', [['--policy', 'checkpoint', '--checkpoint', 'ckpt'],
+                                   ['--policy', 'expert', '--mode', 'ros']])
+def test_stamp_trajectories_outside_a_ros_mode_checkpoint_is_refused(tmp_path, capsys, extra):
+    command = ['eval', '--task', 'spatial', '--stamp-trajectories', '--json',
+               str(tmp_path / 'r.json'), '--no-progress']
+    assert main(command + extra) == 2
+    assert "sets policy_node's parameter: a checkpoint in --mode ros" in capsys.readouterr().err
+    assert not (tmp_path / 'r.json').exists()
+
+
 @pytest.fixture(scope='module')
 def kinematics():
     return UR5Kinematics()

@@ -190,6 +190,22 @@ def test_future_stamp_bridges_until_its_first_point(limits):
     np.testing.assert_allclose(desired[:, 0] - HOME[0], expected, atol=1e-9)
 
 
+def test_past_stamp_runs_on_the_stamps_clock(limits):
+    """A trajectory planned 40 ms before it arrives (policy_node's stamp_trajectories) keeps
+    its schedule: the first point at stamp + 0.1 s is reached 60 ms after receipt, and the
+    motion after it runs 40 ms ahead of the same trajectory started on receipt."""
+    points = (point(0.1, 0.01), point(0.5, 0.05))
+    stamped, zero = make_controller(limits), make_controller(limits)
+    stamped.set_trajectory(command(*points, stamp=1.0 - 0.04), 1.0)
+    zero.set_trajectory(command(*points), 1.0)
+    times, desired = run(stamped, 1.0, 1.6)
+    _, desired_zero = run(zero, 1.0, 1.6)
+    expected = np.interp(times, [1.0, 1.06, 1.46], [0.0, 0.01, 0.05])
+    np.testing.assert_allclose(desired[:, 0] - HOME[0], expected, atol=1e-9)
+    late = np.interp(times, [1.0, 1.1, 1.5], [0.0, 0.01, 0.05])
+    np.testing.assert_allclose(desired_zero[:, 0] - HOME[0], late, atol=1e-9)
+
+
 def test_velocity_scale_tightens_the_limit(limits):
     ok = command(point(1.0, 1.4))   # 1.4 rad/s: within 3.15, above 0.3 of it
     make_controller(limits).set_trajectory(ok, 0.0)
