@@ -146,9 +146,10 @@ PARAMETERS = (
                   'clock rather than from its receipt (a zero stamp makes the arm lag every '
                   'plan by the publish and delivery delay: BENCHMARKS.md). Only for a '
                   'controller on this node\'s clock (controller_manager on this machine, or '
-                  'one synchronised well inside smoothing.first_point_s); a trajectory '
-                  'published too late to leave the controller 20 ms of bridge gets a zero '
-                  'stamp (counted as late_stamps)'),
+                  'one synchronised well inside smoothing.first_point_s). The first point '
+                  'is then first_point_s after the publish; a trajectory published more '
+                  'than first_point_s after its plan gets a zero stamp (counted as '
+                  'late_stamps)'),
     ParameterSpec('smoothing.compensate_latency', _CONTROL.compensate_latency,
                   'keep each chunk on its observation\'s '
                   'clock: actions due their times after the tick\'s start (its frames\' '
@@ -244,15 +245,12 @@ def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_
     return msg
 
 
-# A stamped trajectory leaves the controller at least this long to bridge into its first point.
-MIN_BRIDGE_S = 0.02
-
-
 def trajectory_stamp_ns(now_ns: int, since_start_s: float, first_point_s: float) -> int:
     """The stamp of a trajectory that started ``since_start_s`` ago (its t = 0, on the ROS
-    clock that reads ``now_ns`` now), or 0 (start on receipt) when its first published point
-    is due within MIN_BRIDGE_S: the controller would have to rush into it, or jump."""
-    if not 0.0 <= since_start_s <= first_point_s - MIN_BRIDGE_S:
+    clock that reads ``now_ns`` now), or 0 (start on receipt) when that is not a time to
+    trust: a clock that went backwards, or a publish held up longer than the lead the
+    controller is given to bridge into the first point."""
+    if not 0.0 <= since_start_s <= first_point_s:
         return 0
     return now_ns - round(since_start_s * 1e9)
 
@@ -544,15 +542,22 @@ class PolicyNode(Node):
         smoothing.stamp_trajectories), the controller's clock being time.monotonic."""
         if result.trajectory is None:
             return
-        stamp_ns = 0
+        stamp_ns, first_point_s = 0, self.first_point_s
         if self.values['smoothing.stamp_trajectories']:
             now_ns = self.get_clock().now().nanoseconds
-            stamp_ns = trajectory_stamp_ns(now_ns, time.monotonic() - result.trajectory_start,
-                                           self.first_point_s)
-            if stamp_ns == 0:
+            since_start_s = time.monotonic() - result.trajectory_start
+            stamp_ns = trajectory_stamp_ns(now_ns, since_start_s, self.first_point_s)
+            if stamp_ns:
+                # The controller bridges from its receipt to the first point: counted from
+                # now, not from the stamp, the time this node took to publish does not
+                # shorten the bridge. A short bridge between two plans that part by their
+                # jerk is a velocity spike (measured: a 3.4 rad/s bridge the mock arm refused
+                # with the first point at stamp + first_point_s).
+                first_point_s += since_start_s
+            else:
                 self.late_stamps += 1
         self.trajectory_pub.publish(trajectory_msg(result.trajectory, self.joints,
-                                                   self.first_point_s, stamp_ns))
+                                                   first_point_s, stamp_ns))
 
     # -- services ------------------------------------------------------------------------------
 

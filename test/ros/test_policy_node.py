@@ -236,11 +236,11 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     assert len(rig.trajectories) == count
 
 
-def test_a_trajectory_is_stamped_with_its_start_unless_too_late_to_bridge():
+def test_a_trajectory_is_stamped_with_its_start_unless_published_late():
     now = 1_000_000_000_000
     assert trajectory_stamp_ns(now, 0.004, 0.1) == now - 4_000_000
-    assert trajectory_stamp_ns(now, 0.08, 0.1) == now - 80_000_000    # 20 ms of bridge left
-    assert trajectory_stamp_ns(now, 0.081, 0.1) == 0
+    assert trajectory_stamp_ns(now, 0.1, 0.1) == now - 100_000_000
+    assert trajectory_stamp_ns(now, 0.101, 0.1) == 0     # held up longer than the lead
     assert trajectory_stamp_ns(now, -0.001, 0.1) == 0       # a clock that went backwards
 
 
@@ -260,6 +260,12 @@ def test_stamped_trajectories_start_when_planned_and_the_arm_follows(ros, launch
     late = [(r - s) * 1e-9 for s, r in zip(stamps, rig.received_ns) if s]
     assert len(late) >= 0.8 * len(stamps)
     assert 0 < min(late) and max(late) < 0.5
+    # The first point is smoothing.first_point_s after the publish, so the controller's bridge
+    # into it (from its receipt) loses only the delivery, not the node's own time (seen here:
+    # bridges of 91-98 ms after 21-29 ms from plan to receipt, all but 2-9 ms of them the node's).
+    first = [m.points[0].time_from_start for s, m in zip(stamps, rig.trajectories) if s]
+    bridges = [f.sec + f.nanosec * 1e-9 - lag for f, lag in zip(first, late)]
+    assert min(bridges) > 0.02
     rig.wait(lambda: rig.policy('late_stamps', '').isdigit(), 'late_stamps on /diagnostics')
 
 
