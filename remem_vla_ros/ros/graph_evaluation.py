@@ -144,7 +144,7 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
 # the tick counts over its life: how many ticks could not pair the joints with the frames).
 TIMING_KEYS = ('tick_rate_hz', 'latency_ms_p50', 'latency_ms_p99', 'overruns', 'tick_ms_mean',
                'forward_ms_mean', 'ddim_ms_mean', 'joint_states_age_ms_mean', 'executed_ticks',
-               'unpaired_ticks', 'late_stamps')
+               'unpaired_ticks', 'late_publishes')
 
 
 # What the mock arm saw of the commands: its rejections, and how late stamped ones arrived.

@@ -138,23 +138,24 @@ PARAMETERS = (
     ParameterSpec('smoothing.lookahead_s', _SMOOTHING.lookahead_s,
                   'ruckig tracks the chunk this far ahead',
                   min_value=0.0, max_value=1.0),
-    ParameterSpec('smoothing.first_point_s', 0.1, 'first published point this far ahead: the '
-                  'controller bridges to it from its own command (absorbs delivery delay)',
+    ParameterSpec('smoothing.first_point_s', 0.1, 'first published point this far after '
+                  'the publish: the controller bridges to it from its own command (absorbs '
+                  'delivery delay)',
                   min_value=0.0, max_value=1.0),
     ParameterSpec('smoothing.stamp_trajectories', False, 'stamp each trajectory with the '
-                  'instant it was planned from, so the controller runs it on this node\'s '
-                  'clock rather than from its receipt (a zero stamp makes the arm lag every '
-                  'plan by the publish and delivery delay: BENCHMARKS.md). Only for a '
-                  'controller on this node\'s clock (controller_manager on this machine, or '
-                  'one synchronised well inside smoothing.first_point_s). The first point '
-                  'is then first_point_s after the publish; a trajectory published more '
-                  'than first_point_s after its plan gets a zero stamp (counted as '
-                  'late_stamps)'),
+                  'instant it was planned from, so the controller runs it on that schedule '
+                  'from the plan, not from its receipt (a zero stamp leaves the arm the '
+                  'delivery behind: BENCHMARKS.md). Only for a controller on this node\'s '
+                  'clock (controller_manager on this machine, or one synchronised well inside '
+                  'smoothing.first_point_s)'),
     ParameterSpec('smoothing.compensate_latency', _CONTROL.compensate_latency,
                   'keep each chunk on its observation\'s '
                   'clock: actions due their times after the tick\'s start (its frames\' '
                   'capture with observation.pair_by_stamp), not after the forward pass, and a '
-                  'relative chunk anchored at the command then'),
+                  'relative chunk anchored at the command then; and a zero-stamped '
+                  'trajectory\'s times counted from its publish, not its plan (a publish held '
+                  'up longer than first_point_s is sent as planned then, counted as '
+                  'late_publishes)'),
     ParameterSpec('observation.pair_by_stamp', True, 'observe the instant the frames were '
                   'captured (the oldest camera\'s header stamp): the model gets the joint '
                   'state of that stamp, as bag2dataset pairs them, not the newest one; falls '
@@ -227,32 +228,43 @@ def validate(values: dict[str, Any], info) -> float:
 
 
 def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_s: float,
-                   stamp_ns: int = 0) -> JointTrajectory:
-    """The JTC's accepted form: all joints, p/v/a, ends at rest; stamped ``stamp_ns`` (ROS
-    time of the trajectory's t = 0; 0: start on receipt).
+                   elapsed_s: float = 0.0, stamp_ns: int = 0) -> JointTrajectory:
+    """The JTC's accepted form: all joints, p/v/a, ends at rest.
 
-    Points before ``first_point_s`` are left out: the controller bridges from its own command
-    to the first point, from the moment it receives the trajectory. A bridge of a few ms would
-    turn any delay in delivery (where the controller already is vs where we assumed) into a
-    velocity spike the controller rejects; over 0.1 s it is smooth.
+    ``elapsed_s`` of the trajectory had gone by when it is published: its points from
+    ``elapsed_s + first_point_s`` on are sent. The controller bridges from its own command to
+    the first one, from the moment it receives the trajectory; a bridge of a few ms would turn
+    any difference between the two (a delivery delay, two plans parting by their jerk) into a
+    velocity spike, over 0.1 s it is smooth. Stamped ``stamp_ns`` (ROS time of the
+    trajectory's t = 0), the points keep their times; with a zero stamp (start on receipt)
+    their times count from the publish, so the arm does not run ``elapsed_s`` behind the plan.
     """
+    shift = 0.0 if stamp_ns else elapsed_s
     msg = JointTrajectory(joint_names=list(joints))
     msg.header.stamp = ns_to_time(stamp_ns)
-    for t, q, qd, qdd in zip(*trajectory.published(first_point_s)):
+    for t, q, qd, qdd in zip(*trajectory.published(elapsed_s + first_point_s)):
         msg.points.append(JointTrajectoryPoint(
             positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
-            time_from_start=seconds_to_duration(float(t))))
+            time_from_start=seconds_to_duration(float(t) - shift)))
     return msg
 
 
-def trajectory_stamp_ns(now_ns: int, since_start_s: float, first_point_s: float) -> int:
-    """The stamp of a trajectory that started ``since_start_s`` ago (its t = 0, on the ROS
-    clock that reads ``now_ns`` now), or 0 (start on receipt) when that is not a time to
-    trust: a clock that went backwards, or a publish held up longer than the lead the
-    controller is given to bridge into the first point."""
-    if not 0.0 <= since_start_s <= first_point_s:
-        return 0
-    return now_ns - round(since_start_s * 1e9)
+def publish_schedule(elapsed_s: float, duration_s: float, first_point_s: float, stamp: bool,
+                     compensate: bool) -> tuple[float, bool, bool]:
+    """How a trajectory planned ``elapsed_s`` ago goes out: (the time of it already gone, to
+    pass to trajectory_msg; whether to stamp it; whether the publish was late).
+
+    One that ends within the lead (a short brake) goes whole, from receipt. A publish held up
+    longer than the lead the controller gets, or a clock gone backwards, is late: sent as if
+    planned now, the arm that much behind the plan.
+    """
+    if elapsed_s + first_point_s >= duration_s:
+        return 0.0, False, False
+    if not 0.0 <= elapsed_s <= first_point_s:
+        return 0.0, False, True
+    if stamp:
+        return elapsed_s, True, False
+    return (elapsed_s if compensate else 0.0), False, False
 
 
 class _Latest:
@@ -354,7 +366,7 @@ class PolicyNode(Node):
         self.create_service(Trigger, '~/reset_episode', self._on_reset)
         self.create_service(SetBool, '~/enable', self._on_enable)
         self.ticks = 0
-        self.late_stamps = 0
+        self.late_publishes = 0
         self.overruns = 0
         self.overruns_in_a_row = 0
         self.latencies: deque[float] = deque(maxlen=200)
@@ -538,26 +550,19 @@ class PolicyNode(Node):
             self.overruns_in_a_row = 0
 
     def _publish(self, result: TickResult) -> None:
-        """Publish the result's trajectory, if it has one; stamped with its start (see
-        smoothing.stamp_trajectories), the controller's clock being time.monotonic."""
+        """Publish the result's trajectory, if it has one, on the schedule it was planned on
+        (smoothing.compensate_latency, smoothing.stamp_trajectories); the controller's clock
+        is time.monotonic."""
         if result.trajectory is None:
             return
-        stamp_ns, first_point_s = 0, self.first_point_s
-        if self.values['smoothing.stamp_trajectories']:
-            now_ns = self.get_clock().now().nanoseconds
-            since_start_s = time.monotonic() - result.trajectory_start
-            stamp_ns = trajectory_stamp_ns(now_ns, since_start_s, self.first_point_s)
-            if stamp_ns:
-                # The controller bridges from its receipt to the first point: counted from
-                # now, not from the stamp, the time this node took to publish does not
-                # shorten the bridge. A short bridge between two plans that part by their
-                # jerk is a velocity spike (measured: a 3.4 rad/s bridge the mock arm refused
-                # with the first point at stamp + first_point_s).
-                first_point_s += since_start_s
-            else:
-                self.late_stamps += 1
+        elapsed_s, stamped, late = publish_schedule(
+            time.monotonic() - result.trajectory_start, result.trajectory.duration,
+            self.first_point_s, self.values['smoothing.stamp_trajectories'],
+            self.values['smoothing.compensate_latency'])
+        self.late_publishes += late
+        stamp_ns = self.get_clock().now().nanoseconds - round(elapsed_s * 1e9) if stamped else 0
         self.trajectory_pub.publish(trajectory_msg(result.trajectory, self.joints,
-                                                   first_point_s, stamp_ns))
+                                                   self.first_point_s, elapsed_s, stamp_ns))
 
     # -- services ------------------------------------------------------------------------------
 
@@ -610,7 +615,7 @@ class PolicyNode(Node):
                   'clamped_targets': counters.get('clamped', 0),
                   'executed_ticks': counters.get('executed', 0),
                   'unpaired_ticks': counters.get('unpaired', 0),
-                  'late_stamps': self.late_stamps,
+                  'late_publishes': self.late_publishes,
                   **{k: v for k, v in counters.items() if k.startswith(('stale.', 'hold.'))}}
         if self.parts:
             for key in dict.fromkeys(k for p in self.parts for k in p):

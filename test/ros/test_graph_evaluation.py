@@ -40,9 +40,9 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     # A tick whose frames are older than 0.2 s on a loaded machine may not; most must.
     assert timing['executed_ticks'] > 0
     assert timing['unpaired_ticks'] < 0.5 * timing['executed_ticks']
-    # --stamp-trajectories reached policy_node: it reports how many it could not stamp.
+    # --stamp-trajectories reached policy_node; it reports publishes held up past the lead.
     assert result['policy_parameters']['smoothing.stamp_trajectories'] is True
-    assert timing['late_stamps'] < 0.5 * timing['executed_ticks']
+    assert timing['late_publishes'] < 0.5 * timing['executed_ticks']
     # The mock arm took every trajectory, each on its stamp: planned, then received within
     # the tick's period (what a zero stamp would have added to the arm's lag).
     arm = result['arm']

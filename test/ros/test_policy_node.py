@@ -15,11 +15,12 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from remem_vla_ros.control.smoothing import JointMotion, Trajectory
 from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.ros.graph import call_service, wait_for_service
-from remem_vla_ros.ros.policy_node import trajectory_stamp_ns
+from remem_vla_ros.ros.policy_node import publish_schedule, trajectory_msg
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
 
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
@@ -236,12 +237,33 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     assert len(rig.trajectories) == count
 
 
-def test_a_trajectory_is_stamped_with_its_start_unless_published_late():
-    now = 1_000_000_000_000
-    assert trajectory_stamp_ns(now, 0.004, 0.1) == now - 4_000_000
-    assert trajectory_stamp_ns(now, 0.1, 0.1) == now - 100_000_000
-    assert trajectory_stamp_ns(now, 0.101, 0.1) == 0     # held up longer than the lead
-    assert trajectory_stamp_ns(now, -0.001, 0.1) == 0       # a clock that went backwards
+@pytest.mark.parametrize('stamp_ns', [0, 1_000_000_000_000])
+def test_a_trajectory_published_late_keeps_its_plans_schedule(stamp_ns):
+    """30 ms after its plan, the points from 0.13 s on go out; a zero stamp counts their
+    times from the publish (the controller starts on receipt), a stamp keeps the plan's."""
+    t = np.arange(1, 21) * 0.02
+    q = np.outer(t, np.ones(6))
+    trajectory = Trajectory(JointMotion(np.zeros(6), np.zeros(6), np.zeros(6)), t, q,
+                            np.ones_like(q), np.zeros_like(q))
+    msg = trajectory_msg(trajectory, UR_JOINT_NAMES, 0.1, elapsed_s=0.03, stamp_ns=stamp_ns)
+    sent = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+                     for p in msg.points])
+    kept = t >= 0.13 - 1e-12
+    np.testing.assert_allclose(sent, t[kept] - (0.03 if stamp_ns == 0 else 0.0), atol=1e-9)
+    np.testing.assert_allclose([p.positions[0] for p in msg.points], t[kept])
+    assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamp_ns
+
+
+@pytest.mark.parametrize('elapsed, duration, stamp, compensate, expected', [
+    (0.03, 3.0, False, True, (0.03, False, False)),     # zero stamp, times from the publish
+    (0.03, 3.0, False, False, (0.0, False, False)),     # as planned at the publish
+    (0.03, 3.0, True, True, (0.03, True, False)),       # stamped with the plan
+    (0.12, 3.0, True, True, (0.0, False, True)),        # held up past the 0.1 s lead: late
+    (-0.001, 3.0, True, True, (0.0, False, True)),      # a clock gone backwards
+    (0.03, 0.12, True, True, (0.0, False, False)),      # a brake over within the lead: whole
+])
+def test_publish_schedule(elapsed, duration, stamp, compensate, expected):
+    assert publish_schedule(elapsed, duration, 0.1, stamp, compensate) == expected
 
 
 def test_stamped_trajectories_start_when_planned_and_the_arm_follows(ros, launch, checkpoint):
@@ -256,7 +278,7 @@ def test_stamped_trajectories_start_when_planned_and_the_arm_follows(ros, launch
     for msg in rig.trajectories:
         check_trajectory(msg, stamped=True)
     # Stamped with the instant each was planned: before it arrived, by the smoothing, the
-    # publish and the delivery (a zero stamp is a trajectory published too late to stamp).
+    # publish and the delivery (a zero stamp is one held up past the lead: late_publishes).
     late = [(r - s) * 1e-9 for s, r in zip(stamps, rig.received_ns) if s]
     assert len(late) >= 0.8 * len(stamps)
     assert 0 < min(late) and max(late) < 0.5
@@ -266,7 +288,8 @@ def test_stamped_trajectories_start_when_planned_and_the_arm_follows(ros, launch
     first = [m.points[0].time_from_start for s, m in zip(stamps, rig.trajectories) if s]
     bridges = [f.sec + f.nanosec * 1e-9 - lag for f, lag in zip(first, late)]
     assert min(bridges) > 0.02
-    rig.wait(lambda: rig.policy('late_stamps', '').isdigit(), 'late_stamps on /diagnostics')
+    rig.wait(lambda: rig.policy('late_publishes', '').isdigit(),
+             'late_publishes on /diagnostics')
 
 
 def test_killed_mid_motion_the_arm_stops_by_itself(ros, launch, checkpoint):
