@@ -31,8 +31,9 @@ DEFAULT_EXECUTE_TICKS = 15
 DEFAULT_DDIM_STEPS = 5
 # The demo's nodes share this machine's clock, as a UR driver's controller_manager on the
 # policy's machine does: policy_node stamps each trajectory with its planned start, and the
-# arm keeps that schedule (zero stamps lagged it by the 20-30 ms from plan to receipt and lost
-# the right pad nearly always in real time; BENCHMARKS.md, "sixteenth attempt").
+# arm keeps that schedule, delivery included (zero stamps counted from the plan lagged it by
+# the 20-30 ms from plan to receipt and lost the right pad nearly always in real time;
+# BENCHMARKS.md, "sixteenth attempt").
 DEFAULT_STAMP_TRAJECTORIES = True
 DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's evaluation used
 
