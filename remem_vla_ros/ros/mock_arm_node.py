@@ -148,9 +148,9 @@ class MockArmNode(Node):
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         command = trajectory_command_from_msg(msg)
-        if command.stamp:
-            self._stamp_delays.append(self._now() - command.stamp)
         with self._lock:
+            if command.stamp:
+                self._stamp_delays.append(self._now() - command.stamp)
             try:
                 self._arm.set_trajectory(command, self._now())
             except TrajectoryRejected as exc:

@@ -147,7 +147,8 @@ PARAMETERS = (
                   'from the plan, not from its receipt (a zero stamp leaves the arm the '
                   'delivery behind: BENCHMARKS.md). Only for a controller on this node\'s '
                   'clock (controller_manager on this machine, or one synchronised well inside '
-                  'smoothing.first_point_s)'),
+                  'smoothing.first_point_s) and a delivery well inside first_point_s: one '
+                  'delivered later makes the controller skip the points already due'),
     ParameterSpec('smoothing.compensate_latency', _CONTROL.compensate_latency,
                   'keep each chunk on its observation\'s '
                   'clock: actions due their times after the tick\'s start (its frames\' '
