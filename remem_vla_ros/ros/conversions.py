@@ -23,20 +23,20 @@ def time_to_ns(stamp: Time) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def _sec_nanosec(seconds: float) -> dict:
-    return dict(zip(('sec', 'nanosec'), divmod(int(round(seconds * 1e9)), 1_000_000_000)))
+def _sec_nanosec(ns: int) -> dict:
+    return dict(zip(('sec', 'nanosec'), divmod(int(ns), 1_000_000_000)))
 
 
 def ns_to_time(ns: int) -> Time:
-    return Time(**dict(zip(('sec', 'nanosec'), divmod(int(ns), 1_000_000_000))))
+    return Time(**_sec_nanosec(ns))
 
 
 def seconds_to_time(seconds: float) -> Time:
-    return Time(**_sec_nanosec(seconds))
+    return Time(**_sec_nanosec(round(seconds * 1e9)))
 
 
 def seconds_to_duration(seconds: float) -> Duration:
-    return Duration(**_sec_nanosec(seconds))
+    return Duration(**_sec_nanosec(round(seconds * 1e9)))
 
 
 def trajectory_command_from_msg(msg: JointTrajectory) -> TrajectoryCommand:

@@ -19,6 +19,7 @@ from remem_vla_ros.control.smoothing import JointMotion, Trajectory
 from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
+from remem_vla_ros.ros.conversions import time_to_ns
 from remem_vla_ros.ros.graph import call_service, wait_for_service
 from remem_vla_ros.ros.policy_node import publish_schedule, trajectory_msg
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
@@ -251,7 +252,7 @@ def test_a_trajectory_published_late_keeps_its_plans_schedule(stamp_ns):
     kept = t >= 0.13 - 1e-12
     np.testing.assert_allclose(sent, t[kept] - (0.03 if stamp_ns == 0 else 0.0), atol=1e-9)
     np.testing.assert_allclose([p.positions[0] for p in msg.points], t[kept])
-    assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamp_ns
+    assert time_to_ns(msg.header.stamp) == stamp_ns
 
 
 @pytest.mark.parametrize('elapsed, duration, stamp, compensate, expected', [
@@ -274,7 +275,7 @@ def test_stamped_trajectories_start_when_planned_and_the_arm_follows(ros, launch
     assert rig.arm_stats('rejected_total') == 0
     rig.wait(lambda: rig.states and np.all(rig.states[-1] - HOME > 0.03),
              'the arm moving along the chunks')
-    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in rig.trajectories]
+    stamps = [time_to_ns(m.header.stamp) for m in rig.trajectories]
     for msg in rig.trajectories:
         check_trajectory(msg, stamped=True)
     # Stamped with the instant each was planned: before it arrived, by the smoothing, the
