@@ -558,7 +558,10 @@ class PolicyNode(Node):
             return
         elapsed_s, stamped, late = publish_schedule(
             time.monotonic() - result.trajectory_start, result.trajectory.duration,
-            self.first_point_s, self.values['smoothing.stamp_trajectories'],
+            self.first_point_s,
+            # A brake goes on receipt: stamped and delivered late, it could end in the past
+            # and be refused, and the arm would not stop (seen at startup on loaded CI).
+            self.values['smoothing.stamp_trajectories'] and result.hold is None,
             self.values['smoothing.compensate_latency'])
         self.late_publishes += late
         stamp_ns = self.get_clock().now().nanoseconds - round(elapsed_s * 1e9) if stamped else 0
