@@ -251,14 +251,17 @@ def trajectory_msg(trajectory: Trajectory, joints: tuple[str, ...], first_point_
 
 
 def publish_schedule(elapsed_s: float, duration_s: float, first_point_s: float, stamp: bool,
-                     compensate: bool) -> tuple[float, bool, bool]:
+                     compensate: bool, brake: bool = False) -> tuple[float, bool, bool]:
     """How a trajectory planned ``elapsed_s`` ago goes out: (the time of it already gone, to
     pass to trajectory_msg; whether to stamp it; whether the publish was late).
 
     One that ends within the lead (a short brake) goes whole, from receipt. A publish held up
     longer than the lead the controller gets, or a clock gone backwards, is late: sent as if
-    planned now, the arm that much behind the plan.
+    planned now, the arm that much behind the plan. A brake is never stamped: stamped and
+    delivered late it could end in the past and be refused, and the arm would not stop (seen
+    at startup on loaded CI).
     """
+    stamp = stamp and not brake
     if elapsed_s + first_point_s >= duration_s:
         return 0.0, False, False
     if not 0.0 <= elapsed_s <= first_point_s:
@@ -558,11 +561,8 @@ class PolicyNode(Node):
             return
         elapsed_s, stamped, late = publish_schedule(
             time.monotonic() - result.trajectory_start, result.trajectory.duration,
-            self.first_point_s,
-            # A brake goes on receipt: stamped and delivered late, it could end in the past
-            # and be refused, and the arm would not stop (seen at startup on loaded CI).
-            self.values['smoothing.stamp_trajectories'] and result.hold is None,
-            self.values['smoothing.compensate_latency'])
+            self.first_point_s, self.values['smoothing.stamp_trajectories'],
+            self.values['smoothing.compensate_latency'], brake=result.hold is not None)
         self.late_publishes += late
         stamp_ns = self.get_clock().now().nanoseconds - round(elapsed_s * 1e9) if stamped else 0
         self.trajectory_pub.publish(trajectory_msg(result.trajectory, self.joints,
