@@ -258,7 +258,7 @@ def _eval(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(result, indent=2) + '\n')
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
     print(json.dumps({k: result[k] for k in ('task', 'policy', 'mode', 'episodes',
-                                             'success_rate', 'ci95', 'chance')}))
+                                             'success_rate', 'ci95', 'chance', 'by_answer')}))
     return 0
 
 

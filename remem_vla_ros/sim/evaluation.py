@@ -29,7 +29,7 @@ from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
 from remem_vla_ros.sim.perturbation import Perturbations
 from remem_vla_ros.sim.scene import Scene
-from remem_vla_ros.sim.tasks import Expert, expert_command, make_episode
+from remem_vla_ros.sim.tasks import Expert, answer_label, expert_command, make_episode
 from remem_vla_ros.sim.timeline import Timeline
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
@@ -336,9 +336,24 @@ def write_timeline(timeline: Timeline, directory: Path, task: str, outcome: Outc
                    f'{"success" if outcome.success else outcome.cause}')
 
 
+def by_answer(task: str, outcomes: list[Outcome]) -> dict[str, dict[str, int]] | None:
+    """Episodes and successes per answer memory must give (``answer_label``; spatial: per
+    start pad), in the order the answers first appear. A policy that blends or favours one
+    answer shows here, where the overall rate hides it. None where no answer repeats among
+    these episodes, since one episode per answer says nothing."""
+    groups: dict[str, dict[str, int]] = {}
+    for o in outcomes:
+        group = groups.setdefault(answer_label(task, o.state['info']),
+                                  {'episodes': 0, 'successes': 0})
+        group['episodes'] += 1
+        group['successes'] += int(o.success)
+    return groups if len(groups) < len(outcomes) else None
+
+
 def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dict[str, Any]:
     """success_rate, its 95 % Wilson interval, the chance level (the mean over the episodes'
-    instances), and every episode's outcome and failure cause."""
+    instances), successes per answer (``by_answer``), and every episode's outcome and failure
+    cause."""
     wins = sum(o.success for o in outcomes)
     low, high = wilson_interval(wins, len(outcomes))
     return {'task': task, 'policy': policy, 'mode': mode, 'episodes': len(outcomes),
@@ -346,6 +361,7 @@ def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dic
             'ci95': [round(low, 4), round(high, 4)],
             'chance': round(float(np.mean([o.state['chance'] for o in outcomes])), 4)
             if outcomes else None,
+            'by_answer': by_answer(task, outcomes),
             'outcomes': [{'seed': o.seed, 'success': o.success, 'cause': o.cause,
                           'duration_s': round(o.duration_s, 2),
                           **({} if o.policy_chunks is None else

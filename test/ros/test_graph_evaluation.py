@@ -65,6 +65,7 @@ def test_ros_and_fast_mode_agree_seed_by_seed(tmp_path):
                     timelines=tmp_path / 'fast')
     assert [(o['success'], o['cause']) for o in ros['outcomes']] == \
         [(o['success'], o['cause']) for o in fast['outcomes']]
+    assert ros['by_answer'] == fast['by_answer']          # the answers read from the scene
     for seed in range(3):
         events = {mode: json.loads((tmp_path / mode / f'visual_{seed}.json').read_text())[
             'events'] for mode in ('ros', 'fast')}

@@ -59,7 +59,7 @@ def test_a_rare_answer_that_runs_out_is_a_warning(monkeypatch):
     monkeypatch.setattr(tasks, 'make_episode',
                         lambda task, seed: types.SimpleNamespace(info={'seed': seed}))
     with pytest.warns(UserWarning, match=r"balanced_seeds\('rare', 40\): not balanced, the "
-                      r"seeds of .*'rare', True.* \(12\) ran out in the 120 looked at from 0"):
+                      r"seeds of rare=True \(12\) ran out in the 120 looked at from 0"):
         seeds = balanced_seeds('rare', 40)
     assert len(set(seeds)) == 40
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.sim.evaluation import evaluate, wilson_interval
-from remem_vla_ros.sim.tasks import make_episode, run_expert, TASKS
+from remem_vla_ros.sim.evaluation import by_answer, evaluate, Outcome, wilson_interval
+from remem_vla_ros.sim.tasks import answer_label, make_episode, run_expert, TASKS
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 from tiny_checkpoint import tiny_checkpoint
 
@@ -213,6 +213,41 @@ def test_wilson_interval():
     low, high = wilson_interval(10, 10)
     assert 0.69 < low < 0.73 and high == 1.0
     assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def _outcome(task, seed, success, **options):
+    return Outcome(seed, success, '' if success else 'wrong', 1.0,
+                   {'info': make_episode(task, seed, **options).info})
+
+
+def test_successes_are_counted_per_answer_memory_must_give():
+    outcomes = [_outcome('spatial', 0, True, start_pad='left'),
+                _outcome('spatial', 1, False, start_pad='right'),
+                _outcome('spatial', 2, False, start_pad='left'),
+                _outcome('spatial', 3, True, start_pad='right'),
+                _outcome('spatial', 4, True, start_pad='right')]
+    assert by_answer('spatial', outcomes) == {
+        'return_pad=left': {'episodes': 2, 'successes': 1},
+        'return_pad=right': {'episodes': 3, 'successes': 2}}
+    # A list answer reads as one text; no answer repeating says nothing per answer.
+    order = 'green,red,yellow'
+    assert answer_label('sequential', make_episode('sequential', 0, order=order).info) \
+        == f'presses={order}'
+    assert by_answer('spatial', [_outcome('spatial', 0, True, start_pad=pad)
+                                 for pad in ('left', 'middle', 'right')]) is None
+
+
+def test_eval_prints_and_writes_successes_per_answer(tmp_path, capsys):
+    assert main(['eval', '--policy', 'memoryless-oracle', '--task', 'spatial', '--episodes', '6',
+                 '--json', str(tmp_path / 'r.json'), '--no-progress']) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    written = json.loads((tmp_path / 'r.json').read_text())
+    assert printed['by_answer'] == written['by_answer']
+    groups = written['by_answer']
+    assert set(groups) <= {f'return_pad={p}' for p in ('left', 'middle', 'right')}
+    assert sum(g['episodes'] for g in groups.values()) == 6
+    assert sum(g['successes'] for g in groups.values()) == \
+        sum(o['success'] for o in written['outcomes'])
 
 
 def test_bad_task_options_are_refused_before_any_work(tmp_path, capsys):

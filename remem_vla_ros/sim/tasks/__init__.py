@@ -34,7 +34,7 @@ REGISTRY: dict[str, Task] = {t.name: t for t in (
 TASKS = tuple(REGISTRY)
 
 __all__ = ['Episode', 'Expert', 'HOME', 'READY', 'REGISTRY', 'TASKS', 'Waypoint',
-           'expert_command', 'make_episode', 'run_expert', 'task_options_help']
+           'answer_label', 'expert_command', 'make_episode', 'run_expert', 'task_options_help']
 
 
 def make_episode(task: str, seed: int, memoryless: bool = False, **options: Any) -> Episode:
@@ -57,6 +57,15 @@ def make_episode(task: str, seed: int, memoryless: bool = False, **options: Any)
         info['guess'] = decisions
     episode.waypoints = spec.plan(info, decisions)
     return episode
+
+
+def answer_label(task: str, info: dict[str, Any]) -> str:
+    """The answer memory must give in an episode, as a short stable text: what its expert
+    decides from memory (spatial: ``return_pad=left``; sequential:
+    ``presses=green,red,yellow``)."""
+    truth = REGISTRY[task].truth(info)
+    return ' '.join(f'{key}={",".join(map(str, value)) if isinstance(value, list) else value}'
+                    for key, value in sorted(truth.items()))
 
 
 def task_options_help() -> str:

@@ -26,15 +26,13 @@ def balanced_seeds(task: str, episodes: int, first: int = 0,
     ``UserWarning`` that says so: the seeds are not balanced then). A task whose answers
     rarely repeat (a release time) gets consecutive seeds.
     """
-    from remem_vla_ros.sim.tasks import REGISTRY, make_episode
+    from remem_vla_ros.sim.tasks import answer_label, make_episode
 
     if episodes < 0:
         raise ValueError(f'episodes must be >= 0, got {episodes}')
-    spec = REGISTRY[task]
     groups: dict[str, list[int]] = {}
     for seed in range(first, first + max(window, 3 * episodes)):
-        answer = repr(sorted(spec.truth(make_episode(task, seed).info).items()))
-        groups.setdefault(answer, []).append(seed)
+        groups.setdefault(answer_label(task, make_episode(task, seed).info), []).append(seed)
     picked: list[int] = []
     queues = [list(seeds) for seeds in groups.values()]
     while len(picked) < episodes:
