@@ -19,7 +19,7 @@ from remem_vla_ros.control.smoothing import JointMotion, Trajectory
 from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
-from remem_vla_ros.ros.conversions import time_to_ns
+from remem_vla_ros.ros.conversions import time_to_ns, time_to_seconds
 from remem_vla_ros.ros.graph import call_service, wait_for_service
 from remem_vla_ros.ros.policy_node import publish_schedule, trajectory_msg
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
@@ -133,7 +133,7 @@ def check_trajectory(msg, stamped=False):
     assert msg.joint_names == list(UR_JOINT_NAMES)
     if not stamped:
         assert msg.header.stamp.sec == 0 and msg.header.stamp.nanosec == 0
-    t = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    t = [time_to_seconds(p.time_from_start) for p in msg.points]
     assert t[0] > 0 and np.all(np.diff(t) > 0)
     qd = np.array([p.velocities for p in msg.points])
     qdd = np.array([p.accelerations for p in msg.points])
@@ -247,8 +247,7 @@ def test_a_trajectory_published_late_keeps_its_plans_schedule(stamp_ns):
     trajectory = Trajectory(JointMotion(np.zeros(6), np.zeros(6), np.zeros(6)), t, q,
                             np.ones_like(q), np.zeros_like(q))
     msg = trajectory_msg(trajectory, UR_JOINT_NAMES, 0.1, elapsed_s=0.03, stamp_ns=stamp_ns)
-    sent = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
-                     for p in msg.points])
+    sent = np.array([time_to_seconds(p.time_from_start) for p in msg.points])
     kept = t >= 0.13 - 1e-12
     np.testing.assert_allclose(sent, t[kept] - (0.03 if stamp_ns == 0 else 0.0), atol=1e-9)
     np.testing.assert_allclose([p.positions[0] for p in msg.points], t[kept])
@@ -294,7 +293,7 @@ def test_stamped_trajectories_start_when_planned_and_the_arm_follows(ros, launch
     # into it (from its receipt) loses only the delivery, not the node's own time (seen on a
     # quiet machine: bridges of 91-98 ms after 21-29 ms from plan to receipt).
     first = [m.points[0].time_from_start for s, m in zip(stamps, rig.trajectories) if s]
-    bridges = [f.sec + f.nanosec * 1e-9 - lag for f, lag in zip(first, late)]
+    bridges = [time_to_seconds(f) - lag for f, lag in zip(first, late)]
     assert np.median(bridges) > 0.03
     rig.wait(lambda: rig.policy('late_publishes', '').isdigit(),
              'late_publishes on /diagnostics')
