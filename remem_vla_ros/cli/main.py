@@ -95,16 +95,19 @@ def _execute_ticks_valid(args: argparse.Namespace, command: str) -> bool:
     return True
 
 
-def _ddim_steps_valid(args: argparse.Namespace, command: str) -> bool:
+def _ddim_steps_valid(args: argparse.Namespace, command: str,
+                      checkpoint: str | None = None) -> bool:
     """--ddim-steps is unset, or in [1, the checkpoint's DDPM timesteps] (reported if not):
-    checked here, before policy_node would refuse it in a graph that then never ticks."""
+    checked here, before policy_node would refuse it in a graph that then never ticks.
+    ``checkpoint``: the one to check against (default: --checkpoint)."""
     if args.ddim_steps is None:
         return True
     head = None
-    if getattr(args, 'checkpoint', None):      # ablation trains its own: checked there
+    checkpoint = checkpoint or getattr(args, 'checkpoint', None)
+    if checkpoint:      # ablation trains its own: checked there
         from remem_vla_ros.model.checkpoint import CheckpointError, read_info
         try:
-            head = read_info(args.checkpoint).config.action_head
+            head = read_info(checkpoint).config.action_head
         except (CheckpointError, OSError):
             pass            # a missing or bad checkpoint is reported where it is loaded
     if not (head.fits_ddim_steps(args.ddim_steps) if head else args.ddim_steps >= 1):
@@ -183,6 +186,9 @@ def _gen_demos(args: argparse.Namespace) -> int:
         print('remem-vla gen-demos: --balanced picks seeds by the answers the seeds draw; '
               '--task-option would overrule them (give one or the other)', file=sys.stderr)
         return 2
+    takeover = _takeover_source(args, perturbation)
+    if takeover is False:
+        return 2
     if args.balanced:
         from remem_vla_ros.sim.tasks.balanced import balanced_seeds
         seeds = balanced_seeds(args.task, args.episodes, args.seed)
@@ -192,12 +198,19 @@ def _gen_demos(args: argparse.Namespace) -> int:
         from remem_vla_ros.sim.fast_demos import record_demos
         results = record_demos(args.task, seeds, Path(args.out), options,
                                progress=not args.no_progress, perturbation=perturbation,
-                               image_format=args.image_format)
+                               image_format=args.image_format, takeover=takeover)
     else:
         from remem_vla_ros.ros.demo_recorder import generate
         results = generate(args.task, seeds, Path(args.out), options,
                            log_dir=Path(args.out), progress=not args.no_progress)
     succeeded = sum(r['success'] for r in results)
+    if takeover is not None:
+        # Failed takeovers write no bag (fast_demos.record_demo): what is there is usable.
+        written = sum(r['bag'] is not None for r in results)
+        print(json.dumps({'task': args.task, 'episodes': len(results),
+                          'takeover_demos': written, 'skipped': len(results) - written,
+                          'out': args.out}))
+        return 0 if written else 1
     # Only --mode ros records in real time, where a stall of the machine can leave a stale bag.
     stale = [r['bag'] for r in results if r.get('recording_problems')]
     for bag in stale:
@@ -206,6 +219,48 @@ def _gen_demos(args: argparse.Namespace) -> int:
     print(json.dumps({'task': args.task, 'episodes': len(results), 'expert_success': succeeded,
                       'stale_bags': len(stale), 'out': args.out}))
     return 0 if succeeded == len(results) and not stale else 1
+
+
+def _takeover_source(args: argparse.Namespace, perturbation):
+    """--takeover and its control flags as a fast_demos.TakeoverSource (the checkpoint
+    loaded); None without --takeover; False (reported) if they are invalid."""
+    flags = [flag for flag, value in (('--takeover-delay', args.takeover_delay),
+                                      ('--execute-ticks', args.execute_ticks),
+                                      ('--ddim-steps', args.ddim_steps)) if value is not None]
+    problem = None
+    if not args.takeover:
+        problem = f'{", ".join(flags)} set(s) how --takeover CHECKPOINT drives' if flags else None
+    elif args.mode != 'fast':
+        problem = '--takeover records in --mode fast only'
+    elif perturbation is not None:
+        problem = ("--takeover demos are not perturbed: the policy drives them off the "
+                   "expert's path already")
+    if problem is None and args.takeover:
+        from remem_vla_ros.sim.takeover import Takeover, check_task
+        try:
+            check_task(args.task)
+            takeover = Takeover(args.takeover_delay if args.takeover_delay is not None
+                                else Takeover().max_delay_s)
+        except ValueError as error:
+            problem = str(error)
+    if problem is not None:
+        print(f'remem-vla gen-demos: {problem}', file=sys.stderr)
+        return False
+    if not args.takeover:
+        return None
+    if not _execute_ticks_valid(args, 'gen-demos') or \
+            not _ddim_steps_valid(args, 'gen-demos', args.takeover):
+        return False
+    from remem_vla_ros.inference.runner import PolicyRunner
+    from remem_vla_ros.model.checkpoint import CheckpointError
+    from remem_vla_ros.sim.fast_demos import TakeoverSource
+    try:
+        runner = PolicyRunner(args.takeover, ddim_steps=args.ddim_steps or 0)
+    except (CheckpointError, OSError, ValueError) as error:
+        print(f'remem-vla gen-demos: cannot load --takeover {args.takeover}: {error}',
+              file=sys.stderr)
+        return False
+    return TakeoverSource(runner, takeover, args.execute_ticks)
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -545,6 +600,24 @@ def build_parser() -> argparse.ArgumentParser:
                        'to train on the exact frames evaluation renders')
     add_task_options(demos)
     add_perturb_options(demos, '--mode fast')
+    from remem_vla_ros.sim.takeover import DEFAULT_MAX_DELAY_S
+    group = demos.add_argument_group(
+        'takeover demos (DAgger; --mode fast)',
+        'A checkpoint drives each episode; once the steps before the memory decision are done '
+        '(spatial: the button pressed) the expert takes the arm from where the policy left it '
+        'and finishes the task. The demos show the memory decision from the histories the '
+        'policy makes, which plain demos never do. An episode the policy never brings to the '
+        'takeover, or the expert cannot finish, writes no bag (gen_demos.json says why); '
+        'exit status 1 only if none was written. Tasks: spatial.')
+    group.add_argument('--takeover', metavar='CHECKPOINT',
+                       help='checkpoint directory that drives until the takeover')
+    group.add_argument('--takeover-delay', type=float, metavar='S',
+                       help='the expert takes over a random 0-S s after it could (drawn from '
+                       f'the seed; default {DEFAULT_MAX_DELAY_S:g})')
+    group.add_argument('--execute-ticks', type=int, metavar='N',
+                       help='ticks each chunk is followed (as eval\'s; default: policy_node\'s)')
+    group.add_argument('--ddim-steps', type=int, metavar='N',
+                       help='DDIM steps per chunk (as eval\'s; default: the checkpoint\'s)')
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')
     demos.set_defaults(func=_gen_demos)
 

@@ -24,6 +24,8 @@ overrides (key=value, any field of the preset; model.* overrides the model prese
   stagger_slots=false             all slots start their first episode together (default: slot i
                                   first walks a lead-in of i/B of an episode, so the slots' phases
                                   stay spread over episodes of one length)
+  init=DIR                        fine-tune: start from the weights of checkpoint DIR (same
+                                  model config; fresh optimizer, schedule and stream)
   replay_frames=1536              the slots only walk (carry memory); the loss reads frames drawn
                                   from a ring of the last N walked, each with its exact memory
   model.use_state=true model.action_frame=relative   the head models chunk minus joint state

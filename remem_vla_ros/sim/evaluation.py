@@ -10,8 +10,9 @@ Policies: ``expert`` (the scripted expert streaming 1 s trajectories, as gen-dem
 ``memoryless-oracle`` (the expert, but where memory must decide it guesses as well as the
 current frame allows: chance), ``expert-chunks`` (the expert's plan as the action chunks a demo
 records, through PolicyController as a checkpoint's are: the best any checkpoint can score with
-these control settings), or a checkpoint through PolicyRunner + PolicyController, exactly as
-policy_node runs them. An episode lasts as long as the expert's demo of it (its plan plus
+these control settings), a checkpoint through PolicyRunner + PolicyController, exactly as
+policy_node runs them, or ``takeover``: a checkpoint until the expert takes over (takeover demos,
+sim/takeover.py). An episode lasts as long as the expert's demo of it (its plan plus
 TAIL_S), unless ``max_duration_s`` says otherwise.
 """
 from __future__ import annotations
@@ -47,6 +48,7 @@ class Outcome:
     duration_s: float
     state: dict[str, Any]
     policy_chunks: int | None = None    # ros mode: action chunks policy_node published
+    taken_over_s: float | None = None   # takeover demos: when the expert took the arm
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -97,9 +99,8 @@ class _ExpertChunks:
     (the target one frame ahead), so this is what a policy that fits its demos exactly would
     output. Ticks come every 1 / POLICY_HZ; a rolled-back tick does not advance the clock."""
 
-    def __init__(self, scene: Scene, kinematics: UR5Kinematics, options: dict[str, Any] | None,
-                 chunk_size: int = 30) -> None:
-        plan = make_episode(scene.episode.task, scene.episode.seed, **(options or {}))
+    def __init__(self, plan, kinematics: UR5Kinematics, chunk_size: int = 30) -> None:
+        """:param plan: the Episode whose waypoints it serves."""
         self.expert = Expert(plan, kinematics, POLICY_HZ)
         self.info = SimpleNamespace(fps=POLICY_HZ)       # what the controller reads
         self.chunk_size = chunk_size
@@ -137,7 +138,7 @@ def trajectory_command(trajectory, first_point_s: float = 0.1) -> TrajectoryComm
     return TrajectoryCommand(list(UR_JOINT_NAMES), points)
 
 
-class _CheckpointPolicy:
+class CheckpointPolicy:
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock.
 
     ``latency_s`` > 0 plays policy_node's forward pass in real time: the tick's trajectory and
@@ -221,7 +222,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 perturbations: Perturbations | None = None,
                 command_latency_s: float = 0.0,
                 timeline: Timeline | None = None,
-                frame_age_s: float = 0.0, pair_by_stamp: bool = True) -> Outcome:
+                frame_age_s: float = 0.0, pair_by_stamp: bool = True,
+                takeover=None) -> Outcome:
     """One closed-loop episode in fast mode.
 
     :param observer: called after every control step with (time, the arm's state, the scene),
@@ -241,6 +243,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
     :param pair_by_stamp: with ``frame_age_s``, give the model the arm's state of the capture
         and keep the chunk on its clock (policy_node's observation.pair_by_stamp); False: the
         newest state.
+    :param takeover: policy 'takeover': a sim.takeover.Takeover; the checkpoint (``runner``)
+        drives until the expert takes over (takeover demos, sim/takeover.py).
     """
     if command_latency_s < 0:
         raise ValueError(f'command_latency_s must be >= 0, got {command_latency_s}')
@@ -249,24 +253,27 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
     kinematics = kinematics or UR5Kinematics()
     scene = Scene(kinematics, task, seed, options)
     arm = MockArm(MockArmConfig())
+    duration_s = max_duration_s or episode_duration(task, seed, options, kinematics)
     if policy in ('expert', 'memoryless-oracle'):
         actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options,
                               perturbations)
+    elif perturbations is not None:
+        raise ValueError('perturbations are for the expert policies (perturbed demos), not '
+                         f'{policy!r}')
+    elif policy == 'takeover':
+        from remem_vla_ros.sim.takeover import TakeoverPolicy     # it builds on this module
+        actor = TakeoverPolicy(runner, scene, duration_s, kinematics, takeover, execute_ticks)
     else:
-        if perturbations is not None:
-            raise ValueError('perturbations are for the expert policies (perturbed demos), not '
-                             f'{policy!r}')
         if policy == 'expert-chunks':
-            runner = _ExpertChunks(scene, kinematics, options)
-        actor = _CheckpointPolicy(runner, scene, max_duration_s or episode_duration(
-            task, seed, options, kinematics), on_tick, execute_ticks, command_latency_s,
-            pair_by_stamp)
+            runner = _ExpertChunks(make_episode(task, seed, **(options or {})), kinematics)
+        actor = CheckpointPolicy(runner, scene, duration_s, on_tick, execute_ticks,
+                                 command_latency_s, pair_by_stamp)
     steps = int(actor.duration * CONTROL_HZ)
     # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
     # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).
     next_tick = 0.0
     state = arm.step(0.0)
-    capture_due = isinstance(actor, _CheckpointPolicy) and frame_age_s > 0
+    capture_due = isinstance(actor, CheckpointPolicy) and frame_age_s > 0
     for k in range(steps):
         t = k / CONTROL_HZ
         if capture_due and actor.captured is None and t + 1e-9 >= next_tick - frame_age_s:
@@ -277,7 +284,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 actor.act(t, arm)
             else:
                 actor.act(t, state)
-        if isinstance(actor, _CheckpointPolicy):
+        if isinstance(actor, CheckpointPolicy):
             actor.deliver(t, arm)
         state = arm.step(t)
         scene.update(state.positions[:6], float(state.positions[6]), 1.0 / CONTROL_HZ)
@@ -285,8 +292,13 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
             observer(t, state, scene)
         if timeline is not None:
             timeline.add(scene.state())
+        if policy == 'takeover' and actor.finished(t):     # the expert's plan is done
+            break
     final = scene.state()
-    return Outcome(seed, final['success'], final['cause'], actor.duration, final)
+    if policy != 'takeover':
+        return Outcome(seed, final['success'], final['cause'], actor.duration, final)
+    return Outcome(seed, final['success'], final['cause'], t + 1.0 / CONTROL_HZ, final,
+                   taken_over_s=actor.taken_at)
 
 
 def evaluate(task: str, episodes: int, policy: str, seed: int = 0,

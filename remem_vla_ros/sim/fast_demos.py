@@ -11,6 +11,9 @@ passes them through without re-encoding; raw 256x256 frames at 30 Hz would take 
 long-horizon demo). The instruction goes on /instruction. bag2dataset converts the bags with
 its default profile.
 
+A takeover demo (``takeover``, sim/takeover.py) records the same topics while a checkpoint
+drives until the expert takes over: the policy's own history, then the expert's answer.
+
 ``image_format='png'`` records lossless PNG CompressedImage instead (about 6 times the bytes),
 for ``bag2dataset --image-format png``: then the dataset's frames are the renders closed-loop
 evaluation reads, bit for bit. JPEG's artefacts are a fraction of a grey level, but the
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +35,7 @@ from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT, IMAGE_FORMATS
 from remem_vla_ros.data.image_codec import encode
 from remem_vla_ros.sim.evaluation import Outcome, run_episode
 from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbation, Perturbations
+from remem_vla_ros.sim.takeover import Takeover
 from remem_vla_ros.sim.tasks import make_episode
 from remem_vla_ros.sim.trajectory_controller import TrajectoryRejected
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
@@ -82,7 +87,8 @@ class _BagEvents:
 def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None = None,
                 kinematics: UR5Kinematics | None = None,
                 perturbation: Perturbation | None = None,
-                image_format: str = DEFAULT_IMAGE_FORMAT) -> dict[str, Any]:
+                image_format: str = DEFAULT_IMAGE_FORMAT,
+                takeover: TakeoverSource | None = None) -> dict[str, Any]:
     """One expert episode as an MCAP bag at ``path``. :return: its summary (success, cause).
 
     :param perturbation: knock the expert off its path (sim/perturbation.py). That can make
@@ -90,14 +96,23 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
         (the same task instance), up to perturbation.ATTEMPTS times; the bag holds the last
         attempt.
     :param image_format: the cameras' CompressedImage format, 'jpeg' (q95) or 'png' (lossless).
+    :param takeover: a takeover demo (sim/takeover.py): the checkpoint drives until the expert
+        takes over. One attempt; an episode that fails (the policy never got to the takeover,
+        or the expert could not finish from there) writes no bag, and its summary's ``bag`` is
+        None: it would teach the failure.
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
+    if takeover is not None and perturbation is not None:
+        raise ValueError('a takeover demo is not perturbed: the policy drives it off the '
+                         "expert's path already")
     if image_format not in IMAGE_FORMATS:
         raise ValueError(f'image_format must be one of {IMAGE_FORMATS}, got {image_format!r}')
     typestore = get_typestore(Stores.ROS2_JAZZY)
     instruction = make_episode(task, seed, **(options or {})).instruction
+    if takeover is not None:
+        return _record_takeover(task, seed, path, options, kinematics, image_format, takeover,
+                                typestore, instruction)
     for attempt in range(ATTEMPTS if perturbation is not None else 1):
         events = _BagEvents(typestore, image_format)
         events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
@@ -115,13 +130,7 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
                               events.last_t, {})
         if outcome.success:
             break
-    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        connections = {}
-        for receive, topic, msgtype, msg in sorted(events.events, key=lambda e: e[0]):
-            if topic not in connections:
-                connections[topic] = writer.add_connection(topic, msgtype, typestore=typestore)
-            writer.write(connections[topic], receive, typestore.serialize_cdr(msg, msgtype))
-    (path / 'instruction.txt').write_text(instruction + '\n')
+    _write_bag(path, events, typestore, instruction)
     summary = {'bag': str(path), 'task': task, 'seed': seed, 'success': outcome.success,
                'cause': outcome.cause, 'camera_frames': events.next_frame,
                'duration_s': round(outcome.duration_s, 2)}
@@ -130,20 +139,64 @@ def record_demo(task: str, seed: int, path: Path, options: dict[str, Any] | None
     return summary
 
 
+def _write_bag(path: Path, events: _BagEvents, typestore, instruction: str) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {}
+        for receive, topic, msgtype, msg in sorted(events.events, key=lambda e: e[0]):
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, msgtype, typestore=typestore)
+            writer.write(connections[topic], receive, typestore.serialize_cdr(msg, msgtype))
+    (path / 'instruction.txt').write_text(instruction + '\n')
+
+
+@dataclass(frozen=True)
+class TakeoverSource:
+    """Who drives a takeover demo before the expert: a PolicyRunner, with its control settings
+    (run_episode's), and when the expert takes over."""
+
+    runner: Any
+    takeover: Takeover = Takeover()
+    execute_ticks: int | None = None
+
+
+def _record_takeover(task, seed, path, options, kinematics, image_format,
+                     source: TakeoverSource, typestore, instruction) -> dict[str, Any]:
+    events = _BagEvents(typestore, image_format)
+    events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
+                          typestore.types['std_msgs/msg/String'](data=instruction)))
+    outcome = run_episode(task, seed, 'takeover', options, source.runner, kinematics,
+                          observer=events, execute_ticks=source.execute_ticks,
+                          takeover=source.takeover)
+    summary = {'bag': None, 'task': task, 'seed': seed, 'success': outcome.success,
+               'cause': outcome.cause or ('' if outcome.taken_over_s is not None else
+                                          'the policy never got to the takeover'),
+               'camera_frames': events.next_frame, 'duration_s': round(outcome.duration_s, 2),
+               'taken_over_s': None if outcome.taken_over_s is None else
+               round(outcome.taken_over_s, 2)}
+    if outcome.success and outcome.taken_over_s is not None:
+        _write_bag(path, events, typestore, instruction)
+        summary['bag'] = str(path)
+    return summary
+
+
 def record_demos(task: str, seeds: Sequence[int], out: Path,
                  options: dict[str, Any] | None = None, progress: bool = True,
                  perturbation: Perturbation | None = None,
-                 image_format: str = DEFAULT_IMAGE_FORMAT) -> list[dict[str, Any]]:
+                 image_format: str = DEFAULT_IMAGE_FORMAT,
+                 takeover: TakeoverSource | None = None) -> list[dict[str, Any]]:
     """One demo per seed into ``out``/episode_NNNN, in order; a summary in
     ``out``/gen_demos.json (the same shape as gen-demos'). ``perturbation``: perturbed demos;
-    ``image_format``: as in record_demo."""
+    ``image_format``, ``takeover``: as in record_demo (a failed takeover leaves its
+    episode_NNNN out)."""
     from tqdm import tqdm
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     kinematics = UR5Kinematics()
     results = [record_demo(task, seed, out / f'episode_{e:04d}', options, kinematics,
-                           perturbation, image_format)
+                           perturbation, image_format, takeover)
                for e, seed in enumerate(tqdm(seeds, desc=f'gen-demos {task} (fast)',
                                              disable=not progress))]
     (out / 'gen_demos.json').write_text(json.dumps(results, indent=2))

@@ -58,6 +58,8 @@ class TrainConfig:
     val_max_frames: int = 100            # per held-out episode, from its start
     tensorboard: bool = False
     resume: bool = False                 # continue from the latest checkpoint in ``out``
+    init: str = ''                       # start from this checkpoint's weights (fine-tune):
+                                         # fresh optimizer, schedule and stream; '' = none
     progress: bool = True
 
     def __post_init__(self) -> None:
@@ -86,6 +88,9 @@ class TrainConfig:
               'val_episodes >= 0 and val_max_frames >= 1')
         check(self.prefetch_workers >= 1 and self.prefetch_frames >= 1,
               'prefetch_workers and prefetch_frames must be >= 1')
+        check(not (self.init and self.resume),
+              'init=DIR starts a new run from a checkpoint\'s weights, resume=true continues '
+              'this one: give one or the other')
         try:
             self.policy_config()
         except ConfigError as error:

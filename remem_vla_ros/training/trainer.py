@@ -198,6 +198,8 @@ class Trainer:
         torch.manual_seed(config.seed * 1000 + self.world.rank + 1)
         if config.resume:
             self._resume()
+        elif config.init:
+            self._init_from(Path(config.init))
 
     def _action_stats(self, stats: dict[str, Any]) -> dict[str, Any]:
         """The dataset's action stats, or for action_frame 'relative' the per-step range of
@@ -216,11 +218,10 @@ class Trainer:
     def _checkpoint_dirs(self) -> list[Path]:
         return sorted((self.out / CHECKPOINTS).glob('step-*'))
 
-    def _resume(self) -> None:
-        dirs = [d for d in self._checkpoint_dirs() if (d / 'training_state.json').is_file()]
-        if not dirs:
-            raise TrainError(f'resume=true but {self.out / CHECKPOINTS} holds no checkpoint')
-        directory = dirs[-1]
+    def _load_weights(self, directory: Path, verb: str, strict: bool = True) -> None:
+        """The weights of the checkpoint at ``directory`` into the policy, after checking that
+        it fits this run (cameras, joints, fps, model config). :param verb: 'init' or
+        'resume', for the error."""
         from safetensors.torch import load_file
 
         from remem_vla_ros.model.checkpoint import CheckpointError, read_info
@@ -229,14 +230,27 @@ class Trainer:
             info.check_matches(camera_names=self.policy_config.camera_names,
                                joint_names=self.joint_names, fps=self.dataset.fps)
         except CheckpointError as error:
-            raise TrainError(f'cannot resume from {directory}: {error}') from None
+            raise TrainError(f'cannot {verb} from {directory}: {error}') from None
         if info.config != self.policy_config:
-            raise TrainError(f'cannot resume from {directory}: its model config differs from '
+            raise TrainError(f'cannot {verb} from {directory}: its model config differs from '
                              f'this run\'s (config hash {info.config.hash()} vs '
                              f'{self.policy_config.hash()}); use the same preset and overrides')
+        self.policy.load_state_dict(load_file(str(directory / 'model.safetensors')),
+                                    strict=strict)
 
-        weights = load_file(str(directory / 'model.safetensors'))
-        self.policy.load_state_dict(weights, strict=False)
+    def _init_from(self, directory: Path) -> None:
+        """Fine-tune: the weights of the checkpoint at ``directory``, including its
+        normalization (its head was trained in that space, so the new data is read in it
+        too); the optimizer, schedule, stream and memory start fresh."""
+        self._load_weights(directory, 'init')     # strict: no tensor left at random
+        log.info('initialised from the weights of %s', directory)
+
+    def _resume(self) -> None:
+        dirs = [d for d in self._checkpoint_dirs() if (d / 'training_state.json').is_file()]
+        if not dirs:
+            raise TrainError(f'resume=true but {self.out / CHECKPOINTS} holds no checkpoint')
+        directory = dirs[-1]
+        self._load_weights(directory, 'resume', strict=False)
         state = load_training_state(directory, self.optimizer, self.scheduler,
                                     self.world.rank, self.device)
         if state['ranks'] != self.world.size:

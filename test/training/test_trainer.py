@@ -156,6 +156,30 @@ def test_resume_is_exact(dataset, tmp_path, extra):
                        'model.memory.frame_beta=0.9'))
 
 
+def test_init_starts_a_new_run_from_a_checkpoints_weights(dataset, tmp_path):
+    Trainer(config(dataset, tmp_path / 'base', 'checkpoint_every=100')).fit()
+    base = weights(tmp_path / 'base')
+    tuned = Trainer(config(dataset, tmp_path / 'tuned', f'init={tmp_path / "base"}',
+                           'seed=5'))
+    # Before any step the model is the checkpoint's, not the seed's fresh initialisation.
+    now = {k: v.detach() for k, v in tuned.policy.state_dict().items()}
+    for key in base:
+        assert torch.equal(base[key], now[key]), key
+    assert tuned.step == 0 and tuned.scheduler.last_epoch == 0    # a new schedule
+    tuned.fit()
+    after = weights(tmp_path / 'tuned')
+    assert any(not torch.equal(base[k], after[k]) for k in base)  # and it trains on
+    # Another model config, or init together with resume, is refused before any step.
+    with pytest.raises(TrainError, match='cannot init from .*model config differs'):
+        Trainer(config(dataset, tmp_path / 'other', f'init={tmp_path / "base"}',
+                       'model.memory.frame_beta=0.9'))
+    with pytest.raises(TrainError, match='cannot init from'):
+        Trainer(config(dataset, tmp_path / 'none', f'init={tmp_path / "missing"}'))
+    with pytest.raises(TrainConfigError, match='give one or the other'):
+        config(dataset, tmp_path / 'both', f'init={tmp_path / "base"}', 'resume=true')
+    assert not (tmp_path / 'other' / 'metrics.jsonl').exists()
+
+
 def test_bad_inputs_fail_before_the_first_step(dataset, tmp_path):
     with pytest.raises(TrainError, match='cameras'):
         Trainer(config(dataset, tmp_path / 'a', "model.camera_names=['wrist', 'left']",

@@ -18,11 +18,14 @@ from remem_vla_ros.sim.world import tool_position_for
 class Expert:
     """Joint targets (6,) and gripper state per tick along an episode's waypoints."""
 
-    def __init__(self, episode: Episode, kinematics: UR5Kinematics, fps: float = 10.0) -> None:
+    def __init__(self, episode: Episode, kinematics: UR5Kinematics, fps: float = 10.0,
+                 start: np.ndarray | None = None) -> None:
+        """:param start: the joints the plan starts from (None: HOME); a takeover starts the
+            expert's remaining plan from wherever the policy left the arm (sim/takeover.py)."""
         self.kinematics = kinematics
         self.rotation, _ = kinematics.tool0_transform(HOME)     # tool pointing down
         self.fps = fps
-        q = HOME.copy()
+        q = HOME.copy() if start is None else np.asarray(start, dtype=np.float64).copy()
         self.keyframes = [(0.0, q, False)]
         t = 0.0
         for w in episode.waypoints:

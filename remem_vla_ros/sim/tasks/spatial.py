@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from remem_vla_ros.sim.tasks.common import Episode, Option, Task, Waypoint, pick, place, press
+from remem_vla_ros.sim.tasks.common import (CLEAR_Z, Episode, Option, Task, Waypoint, pick,
+                                             place, press)
 from remem_vla_ros.sim.world import Block, Button, Pad, World
 
 PAD_XY = {'left': (0.55, 0.2), 'middle': (0.55, 0.0), 'right': (0.55, -0.2)}
@@ -37,6 +38,19 @@ def spatial_observe(episode: Episode) -> None:
     block = episode.world.block('block')
     if not block.held and np.linalg.norm(block.xy - np.array(CENTRE_XY)) < 0.03:
         episode.info['visited_centre'] = True
+
+
+def spatial_finish(episode: Episode, tip, closed: bool) -> list[Waypoint] | None:
+    """From the moment the button has been pressed (the block visited the centre before):
+    up to clearance, pick the block wherever it is unless it is held, and put it on its start
+    pad. Before that, None: the policy has not reached the return yet."""
+    world, info = episode.world, episode.info
+    if not info.get('visited_centre') or world.button('button').presses < 1:
+        return None
+    block = world.block('block')
+    lift = Waypoint((float(tip[0]), float(tip[1]), CLEAR_Z), block.held, 0.6)
+    grasp = [] if block.held else pick(tuple(block.xy))
+    return [lift, *grasp, *place(PAD_XY[info['start_pad']])]
 
 
 def spatial_failure(episode: Episode) -> str:
@@ -78,6 +92,11 @@ class Spatial(Task):
 
     def observe(self, episode):
         spatial_observe(episode)
+
+    supports_takeover = True
+
+    def finish(self, episode, tip, closed):
+        return spatial_finish(episode, tip, closed)
 
     def failure(self, episode):
         return spatial_failure(episode)
