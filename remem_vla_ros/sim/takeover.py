@@ -74,8 +74,7 @@ class TakeoverPolicy(CheckpointPolicy):
 
     def _take_over(self, t: float, state) -> None:
         episode = self.scene.episode
-        closed = bool(self.gripper_state(float(state.positions[6])))
-        plan = episode.spec.finish(episode, episode.world.tip, closed)
+        plan = episode.spec.finish(episode, episode.world.tip)
         self.expert = Expert(SimpleNamespace(waypoints=plan), self.kinematics, POLICY_HZ,
                              start=state.positions[:6])
         # The gripper's last command is the policy's and may still be under way (a close the
@@ -87,9 +86,8 @@ class TakeoverPolicy(CheckpointPolicy):
     def act(self, t: float, state) -> None:
         if self.expert is None:
             episode = self.scene.episode
-            closed = bool(self.gripper_state(float(state.positions[6])))
             if self.ready_at is None and \
-                    episode.spec.finish(episode, episode.world.tip, closed) is not None:
+                    episode.spec.finish(episode, episode.world.tip) is not None:
                 self.ready_at = t
             if self.ready_at is not None and t + 1e-9 >= self.ready_at + self.delay_s:
                 self._take_over(t, state)

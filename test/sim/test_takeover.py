@@ -34,18 +34,18 @@ def wrong_return(start: str, wrong: str, kinematics: UR5Kinematics):
 def test_spatial_finish_waits_for_the_press_then_goes_to_the_start_pad():
     episode = make_episode('spatial', SEED, start_pad='left')
     spec, tip = episode.spec, np.array([0.38, 0.22, 0.01])
-    assert spec.finish(episode, tip, False) is None          # nothing done yet
+    assert spec.finish(episode, tip) is None          # nothing done yet
     episode.info['visited_centre'] = True
-    assert spec.finish(episode, tip, False) is None          # the button not pressed
+    assert spec.finish(episode, tip) is None          # the button not pressed
     episode.world.button('button').presses = 1
     episode.world.block('block').xy = np.array([0.38, 0.01])
-    plan = spec.finish(episode, tip, False)
+    plan = spec.finish(episode, tip)
     assert plan[0].tip == (0.38, 0.22, 0.15) and not plan[0].closed     # up first, open
     grasp = next(w for w in plan if w.closed)
     assert grasp.tip[:2] == pytest.approx((0.38, 0.01))       # picks it where it lies
     assert plan[-1].tip[:2] == PAD_XY['left'] and not plan[-1].closed
     episode.world.block('block').held = True                 # already carried: no pick
-    held = spec.finish(episode, tip, True)
+    held = spec.finish(episode, tip)
     assert held[0].closed and len(held) == len(plan) - 4
 
 

@@ -124,10 +124,9 @@ class Task:
     # began, so demos show the way on from the histories the policy makes (DAgger).
     supports_takeover = False
 
-    def finish(self, episode: Episode, tip: np.ndarray, closed: bool
-               ) -> list[Waypoint] | None:
-        """The expert's waypoints from the episode's current state, with the fingertip at
-        ``tip`` and the gripper ``closed``, to success; None while the policy should still
+    def finish(self, episode: Episode, tip: np.ndarray) -> list[Waypoint] | None:
+        """The expert's waypoints from the episode's current state (the world says what is
+        held), with the fingertip at ``tip``, to success; None while the policy should still
         drive (the steps before the memory decision are not done yet)."""
         raise NotImplementedError(f'task {self.name} has no takeover plan')
 

@@ -40,7 +40,7 @@ def spatial_observe(episode: Episode) -> None:
         episode.info['visited_centre'] = True
 
 
-def spatial_finish(episode: Episode, tip, closed: bool) -> list[Waypoint] | None:
+def spatial_finish(episode: Episode, tip) -> list[Waypoint] | None:
     """From the moment the button has been pressed (the block visited the centre before):
     up to clearance, pick the block wherever it is unless it is held, and put it on its start
     pad. Before that, None: the policy has not reached the return yet."""
@@ -95,8 +95,8 @@ class Spatial(Task):
 
     supports_takeover = True
 
-    def finish(self, episode, tip, closed):
-        return spatial_finish(episode, tip, closed)
+    def finish(self, episode, tip):
+        return spatial_finish(episode, tip)
 
     def failure(self, episode):
         return spatial_failure(episode)
