@@ -12,9 +12,12 @@ expert's answer after it, so training on them teaches the decision from the hist
 policy makes.
 
 The takeover comes a random delay (uniform in [``min_delay_s``, ``max_delay_s``], drawn from
-the episode's seed) after the task's ``finish`` plan first exists (spatial: once the button has been
-pressed), so the demos take over before, during and after the policy's own re-grasp; a later
-takeover also shows the expert correcting a return the policy has begun. The expert's plan
+the episode's seed) after the task's ``finish`` plan first exists (spatial: once the button has
+been pressed), at the first tick after it with the tip at clearance height. So the expert takes
+over before the policy's own re-grasp or after it, with the block in the gripper at the
+decision, but never halfway down: the first takeover demos did, and the expert's lift and
+second descent there taught a fine-tuned policy to hover above the block (BENCHMARKS.md,
+eighteenth attempt). The expert's plan
 starts from the arm's joints at the takeover and streams 1 s trajectories at 10 Hz, as in a
 plain demo. The episode ends TAIL_S after the plan, or at ``max_duration_s`` if the policy never
 gets there (the demo then fails: it shows no takeover).
@@ -28,6 +31,7 @@ import numpy as np
 
 from remem_vla_ros.sim.evaluation import POLICY_HZ, TAIL_S, CheckpointPolicy
 from remem_vla_ros.sim.tasks import REGISTRY, Expert, expert_command
+from remem_vla_ros.sim.tasks.common import CLEAR_Z, CLEARANCE_TOLERANCE
 
 DEFAULT_MAX_DELAY_S = 5.0
 EXTRA_S = 10.0           # beyond the expert's demo length, the policy's time to get there
@@ -89,7 +93,8 @@ class TakeoverPolicy(CheckpointPolicy):
             if self.ready_at is None and \
                     episode.spec.finish(episode, episode.world.tip) is not None:
                 self.ready_at = t
-            if self.ready_at is not None and t + 1e-9 >= self.ready_at + self.delay_s:
+            if self.ready_at is not None and t + 1e-9 >= self.ready_at + self.delay_s and \
+                    episode.world.tip[2] >= CLEAR_Z - CLEARANCE_TOLERANCE:
                 self._take_over(t, state)
             else:
                 super().act(t, state)

@@ -47,6 +47,8 @@ def test_spatial_finish_waits_for_the_press_then_goes_to_the_start_pad():
     episode.world.block('block').held = True                 # already carried: no pick
     held = spec.finish(episode, tip)
     assert held[0].closed and len(held) == len(plan) - 4
+    up = spec.finish(episode, np.array([0.38, 0.0, 0.14]))   # at clearance: no lift
+    assert len(up) == len(held) - 1 and up[0].tip[:2] == PAD_XY['left']
 
 
 def test_the_expert_takes_over_a_wrong_return_and_puts_the_block_back():
@@ -59,21 +61,22 @@ def test_the_expert_takes_over_a_wrong_return_and_puts_the_block_back():
                         wrong_return('left', 'right', kinematics), kinematics,
                         takeover=Takeover(max_delay_s=0.0))
     assert taken.success, taken.cause
-    # At once after the press (delay 0): the button goes down 9.6 s into the expert's plan.
-    assert 9.0 < taken.taken_over_s < 10.5
+    # With delay 0, once the tip is back up after the press: the button goes down 9.6 s into
+    # the plan, and the tip reaches clearance again 1.2 s later.
+    assert 10.3 < taken.taken_over_s < 11.2
     assert taken.duration_s < alone.duration_s + 10
 
 
 def test_a_later_takeover_corrects_a_return_under_way():
-    """A takeover 5 s after the press finds the block in the gripper on its way to the wrong
-    pad (the plan re-grasps it 4.2 s after the press), and the expert carries it to the right
-    one."""
+    """A takeover 4 s after the press waits for the tip to come back up from the re-grasp
+    (the plan grasps 4.2 s after the press and is up 0.8 s later): it finds the block in the
+    gripper, never the tip halfway down, and the expert carries it to the right pad."""
     kinematics = UR5Kinematics()
     taken = run_episode('spatial', SEED, 'takeover', {'start_pad': 'middle'},
                         wrong_return('middle', 'left', kinematics), kinematics,
-                        takeover=Takeover(max_delay_s=5.0, min_delay_s=5.0))
+                        takeover=Takeover(max_delay_s=4.0, min_delay_s=4.0))
     assert taken.success, taken.cause
-    assert 14.0 < taken.taken_over_s < 15.5
+    assert 14.3 < taken.taken_over_s < 15.0
     with pytest.raises(ValueError, match='shortest takeover delay must be in'):
         Takeover(max_delay_s=1.0, min_delay_s=2.0)
 

@@ -19,6 +19,7 @@ from remem_vla_ros.sim.world import BLOCK_SIZE, World
 
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
 CLEAR_Z = 0.15           # m, tip height when moving between places
+CLEARANCE_TOLERANCE = 0.02    # m, a tip this close below CLEAR_Z is at clearance
 GRASP_Z = 0.02
 READY = (0.40, 0.0, CLEAR_Z)      # where the arm waits between steps: the frame looks the same
 PAUSE_S = 0.5            # the arm rests at READY this long before a memory decision

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from remem_vla_ros.sim.tasks.common import (CLEAR_Z, Episode, Option, Task, Waypoint, pick,
-                                             place, press)
+from remem_vla_ros.sim.tasks.common import (CLEAR_Z, CLEARANCE_TOLERANCE, Episode, Option,
+                                             Task, Waypoint, pick, place, press)
 from remem_vla_ros.sim.world import Block, Button, Pad, World
 
 PAD_XY = {'left': (0.55, 0.2), 'middle': (0.55, 0.0), 'right': (0.55, -0.2)}
@@ -42,15 +42,17 @@ def spatial_observe(episode: Episode) -> None:
 
 def spatial_finish(episode: Episode, tip) -> list[Waypoint] | None:
     """From the moment the button has been pressed (the block visited the centre before):
-    up to clearance, pick the block wherever it is unless it is held, and put it on its start
-    pad. Before that, None: the policy has not reached the return yet."""
+    up to clearance (unless there), pick the block wherever it is unless it is held, and put
+    it on its start pad. Before that, None: the policy has not reached the return yet."""
     world, info = episode.world, episode.info
     if not info.get('visited_centre') or world.button('button').presses < 1:
         return None
     block = world.block('block')
-    lift = Waypoint((float(tip[0]), float(tip[1]), CLEAR_Z), block.held, 0.6)
+    # Up to clearance first unless there already (the moves below start at clearance).
+    lift = [] if tip[2] >= CLEAR_Z - CLEARANCE_TOLERANCE else \
+        [Waypoint((float(tip[0]), float(tip[1]), CLEAR_Z), block.held, 0.6)]
     grasp = [] if block.held else pick(tuple(block.xy))
-    return [lift, *grasp, *place(PAD_XY[info['start_pad']])]
+    return [*lift, *grasp, *place(PAD_XY[info['start_pad']])]
 
 
 def spatial_failure(episode: Episode) -> str:
