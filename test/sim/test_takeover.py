@@ -49,6 +49,12 @@ def test_spatial_finish_waits_for_the_press_then_goes_to_the_start_pad():
     assert held[0].closed and len(held) == len(plan) - 4
     up = spec.finish(episode, np.array([0.38, 0.0, 0.14]))   # at clearance: no lift
     assert len(up) == len(held) - 1 and up[0].tip[:2] == PAD_XY['left']
+    assert up[0].seconds == pytest.approx(1.5, abs=0.1)      # from the centre, as the plan
+    episode.world.block('block').held = False
+    above = spec.finish(episode, np.array([0.39, 0.02, 0.15]))     # just above the block
+    assert above[0].tip[:2] == pytest.approx((0.38, 0.01)) and above[0].seconds == 0.3
+    from_button = spec.finish(episode, np.array([0.38, 0.22, 0.15]))
+    assert from_button[0].seconds == pytest.approx(1.5, abs=0.1)
 
 
 def test_the_expert_takes_over_a_wrong_return_and_puts_the_block_back():

@@ -48,11 +48,24 @@ def spatial_finish(episode: Episode, tip) -> list[Waypoint] | None:
     if not info.get('visited_centre') or world.button('button').presses < 1:
         return None
     block = world.block('block')
+    pad = PAD_XY[info['start_pad']]
     # Up to clearance first unless there already (the moves below start at clearance).
     lift = [] if tip[2] >= CLEAR_Z - CLEARANCE_TOLERANCE else \
         [Waypoint((float(tip[0]), float(tip[1]), CLEAR_Z), block.held, 0.6)]
-    grasp = [] if block.held else pick(tuple(block.xy))
-    return [*lift, *grasp, *place(PAD_XY[info['start_pad']])]
+    if block.held:
+        return [*lift, *place(pad, _approach_s(tip, pad, CENTRE_XY))]
+    return [*lift, *pick(tuple(block.xy), _approach_s(tip, block.xy, BUTTON_XY)),
+            *place(pad)]
+
+
+def _approach_s(tip, target, usual_start, seconds: float = 1.5) -> float:
+    """The first move's time from ``tip`` to above ``target``: the plan's ``seconds`` from
+    where the plan starts it (``usual_start``), less in proportion from nearer. A full 1.5 s
+    from just above the block is a hover the plain demos never show, and a policy trained on
+    such takeovers learned to hover there (BENCHMARKS.md, eighteenth attempt)."""
+    usual = float(np.linalg.norm(np.subtract(target, usual_start)))
+    here = float(np.linalg.norm(np.subtract(target, tip[:2])))
+    return float(np.clip(seconds * here / max(usual, 1e-6), 0.3, seconds))
 
 
 def spatial_failure(episode: Episode) -> str:
