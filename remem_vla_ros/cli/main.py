@@ -608,7 +608,9 @@ def build_parser() -> argparse.ArgumentParser:
         'and finishes the task. The demos show the memory decision from the histories the '
         'policy makes, which plain demos never do. An episode the policy never brings to the '
         'takeover, or the expert cannot finish, writes no bag (gen_demos.json says why); '
-        'exit status 1 only if none was written. Tasks: spatial.')
+        'exit status 1 only if none was written. Tasks: spatial. Caution: training reads '
+        'the policy-driven frames as targets too (no loss mask yet), and fine-tuning on such '
+        'demos made the closed loop worse (BENCHMARKS.md, eighteenth attempt).')
     group.add_argument('--takeover', metavar='CHECKPOINT',
                        help='checkpoint directory that drives until the takeover')
     group.add_argument('--takeover-delay', type=float, metavar='S',
