@@ -73,7 +73,10 @@ class TakeoverPolicy(CheckpointPolicy):
         self.ready_at: float | None = None      # when the expert's finish plan first existed
         self.taken_at: float | None = None      # when the expert took the arm
         self.expert: Expert | None = None
-        self.closed: bool | None = None     # the expert's last gripper command
+        # The expert's last gripper command; None until its first tick, which always sends its
+        # own: the policy's last command may still be under way (a close the finger joint does
+        # not show yet).
+        self.closed: bool | None = None
         self.ends_at = self.duration
 
     def _take_over(self, t: float, state) -> None:
@@ -81,9 +84,7 @@ class TakeoverPolicy(CheckpointPolicy):
         plan = episode.spec.finish(episode, episode.world.tip)
         self.expert = Expert(SimpleNamespace(waypoints=plan), self.kinematics, POLICY_HZ,
                              start=state.positions[:6])
-        # The gripper's last command is the policy's and may still be under way (a close the
-        # finger joint does not show yet): the expert's first tick always sends its own.
-        self.taken_at, self.closed = t, None
+        self.taken_at = t
         self.in_flight.clear()            # the policy's commands not yet delivered are void
         self.ends_at = min(self.duration, t + self.expert.duration + TAIL_S)
 
