@@ -81,6 +81,12 @@ class _ExpertPolicy:
         self.duration = self.expert.duration + TAIL_S
         self.perturbations = perturbations
 
+    taken_at = None           # no takeover: the expert drives throughout
+
+    def finished(self, t: float) -> bool:
+        """Whether the episode may end before ``duration``: never."""
+        return False
+
     def act(self, t: float, arm: MockArm) -> None:
         offset = None
         if self.perturbations is not None:
@@ -173,6 +179,13 @@ class CheckpointPolicy:
         self.in_flight: list[tuple[float, str, Any]] = []    # (due, kind, command)
         self.pair_by_stamp = pair_by_stamp
         self.captured: tuple[float, dict[str, np.ndarray], Any] | None = None
+
+    taken_at: float | None = None     # when an expert took the arm (TakeoverPolicy)
+
+    def finished(self, t: float) -> bool:
+        """Whether the episode may end before ``duration`` (TakeoverPolicy: the expert's plan
+        is done); a checkpoint runs the whole episode."""
+        return False
 
     def capture(self, t: float, state) -> None:
         """The next tick's frames, taken now, with the arm's ``state`` they show."""
@@ -292,12 +305,10 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
             observer(t, state, scene)
         if timeline is not None:
             timeline.add(scene.state())
-        if policy == 'takeover' and actor.finished(t):     # the expert's plan is done
+        if actor.finished(t):     # a takeover's expert plan is done
             break
     final = scene.state()
-    if policy != 'takeover':
-        return Outcome(seed, final['success'], final['cause'], actor.duration, final)
-    return Outcome(seed, final['success'], final['cause'], t + 1.0 / CONTROL_HZ, final,
+    return Outcome(seed, final['success'], final['cause'], (k + 1) / CONTROL_HZ, final,
                    taken_over_s=actor.taken_at)
 
 

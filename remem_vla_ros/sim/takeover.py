@@ -71,7 +71,6 @@ class TakeoverPolicy(CheckpointPolicy):
         self.delay_s = float(np.random.default_rng([scene.episode.seed, 3]).uniform(
             takeover.min_delay_s, takeover.max_delay_s))
         self.ready_at: float | None = None      # when the expert's finish plan first existed
-        self.taken_at: float | None = None      # when the expert took the arm
         self.expert: Expert | None = None
         # The expert's last gripper command; None until its first tick, which always sends its
         # own: the policy's last command may still be under way (a close the finger joint does

@@ -123,13 +123,18 @@ class Task:
 
     # Takeover (gen-demos --takeover, sim/takeover.py): the expert finishes an episode a policy
     # began, so demos show the way on from the histories the policy makes (DAgger).
-    supports_takeover = False
 
     def finish(self, episode: Episode, tip: np.ndarray) -> list[Waypoint] | None:
         """The expert's waypoints from the episode's current state (the world says what is
         held), with the fingertip at ``tip``, to success; None while the policy should still
-        drive (the steps before the memory decision are not done yet)."""
+        drive (the steps before the memory decision are not done yet). A task that has a
+        takeover plan overrides this."""
         raise NotImplementedError(f'task {self.name} has no takeover plan')
+
+    @property
+    def supports_takeover(self) -> bool:
+        """Whether the task has a takeover plan: it overrides ``finish``."""
+        return type(self).finish is not Task.finish
 
     def failure(self, episode: Episode) -> str:
         raise NotImplementedError
@@ -148,13 +153,16 @@ class Task:
 
 # Moves: lists of waypoints from wherever the tip is.
 
-def pick(xy, seconds: float = 1.5) -> list[Waypoint]:
+APPROACH_S = 1.5        # a pick's, place's or touch's first move: to clearance above the target
+
+
+def pick(xy, seconds: float = APPROACH_S) -> list[Waypoint]:
     x, y = xy
     return [Waypoint((x, y, CLEAR_Z), False, seconds), Waypoint((x, y, GRASP_Z), False, 0.8),
             Waypoint((x, y, GRASP_Z), True, 0.7), Waypoint((x, y, CLEAR_Z), True, 0.8)]
 
 
-def place(xy, seconds: float = 1.5) -> list[Waypoint]:
+def place(xy, seconds: float = APPROACH_S) -> list[Waypoint]:
     x, y = xy
     return [Waypoint((x, y, CLEAR_Z), True, seconds), Waypoint((x, y, GRASP_Z), True, 0.8),
             Waypoint((x, y, GRASP_Z), False, 0.7), Waypoint((x, y, CLEAR_Z), False, 0.8)]
@@ -171,7 +179,7 @@ def press(xy, closed: bool = False, hold_s: float = PRESS_DWELL_S, seconds: floa
     return moves + [Waypoint((x, y, 0.045), closed, 0.2), Waypoint((x, y, CLEAR_Z), closed, 0.6)]
 
 
-def touch(xy, seconds: float = 1.5) -> list[Waypoint]:
+def touch(xy, seconds: float = APPROACH_S) -> list[Waypoint]:
     """Touch the top of a block with the open gripper's tip."""
     x, y = xy
     low = BLOCK_SIZE + 0.008

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from remem_vla_ros.sim.tasks.common import (CLEAR_Z, CLEARANCE_TOLERANCE, Episode, Option,
-                                             Task, Waypoint, pick, place, press)
+from remem_vla_ros.sim.tasks.common import (APPROACH_S, CLEAR_Z, CLEARANCE_TOLERANCE, Episode,
+                                             Option, Task, Waypoint, pick, place, press)
 from remem_vla_ros.sim.world import Block, Button, Pad, World
 
 PAD_XY = {'left': (0.55, 0.2), 'middle': (0.55, 0.0), 'right': (0.55, -0.2)}
@@ -107,8 +107,6 @@ class Spatial(Task):
 
     def observe(self, episode):
         spatial_observe(episode)
-
-    supports_takeover = True
 
     def finish(self, episode, tip):
         return spatial_finish(episode, tip)
