@@ -36,6 +36,11 @@ instruction: null
 instruction_topic: /instruction
 # Each message on this topic starts a new episode (null: one bag = one episode).
 episode_marker_topic: null
+# std_msgs/Bool: True while the expert (a teleoperator taking over, or gen-demos --takeover's
+# scripted expert) drives, False while the policy does. Each frame's is_expert_action column is
+# the last value before it (False before the first message); a bag without the topic is all
+# expert. Training gives the policy's frames no action loss (train policy_action_weight).
+intervention_topic: /intervention
 fps: 10.0
 image_size: 256
 image_format: jpeg

@@ -38,7 +38,9 @@ class Summary:
         out = [f'{self.out}: {self.episodes} episodes, {self.frames} frames']
         for r in self.reports:
             rates = ', '.join(f'{t} {hz:g} Hz' for t, hz in r.rates_hz.items())
-            state = (f'dropped: {r.dropped}' if r.dropped else f'{r.frames} frames')
+            state = (f'dropped: {r.dropped}' if r.dropped else f'{r.frames} frames' + (
+                f', {r.policy_frames} of them driven by the policy (no action loss)'
+                if r.policy_frames else ''))
             extra = f'; stale {r.stale} s, kept grid {r.cut}' if r.stale else ''
             out.append(f'  {r.bag} [episode {r.episode}]: {state}{extra}'
                        + (f' ({rates})' if rates else ''))

@@ -4,7 +4,7 @@
 
 Pass 1 (``index_bag``) reads every message of the profile's topics once, keeping only small
 things: stamps (read from the CDR header without deserialising images), joint positions,
-gripper values, the instruction, episode markers. The grid, the selection of messages,
+gripper values, the instruction, episode markers, interventions. The grid, the selection of messages,
 staleness and actions are computed from that alone (a picklable BagPlan). The converter then
 gives each episode its final place in the dataset, and pass 2 (``write_frames``) reads the
 camera topics again, decodes only the selected images, and streams rows in frame order straight
@@ -13,6 +13,12 @@ bag's length, and no byte is copied twice.
 
 Action at grid point t = the state at t + 1 (six absolute joint positions and the binary
 gripper), so an episode of G grid points has G - 1 frames.
+
+Who drove each frame (``is_expert_action``): in a bag with the profile's intervention topic
+(std_msgs/Bool, HG-DAgger style: True while the expert drives), the last value received at or
+before the frame's grid point, False before the first; a bag without the topic is a plain
+demo, all expert. Training gives the policy's frames no action loss: their actions are what
+the policy did, not what it should have done.
 """
 from __future__ import annotations
 
@@ -32,12 +38,14 @@ from remem_vla_ros.bag.sync import (first_decrease, longest_fresh_run, make_grid
 from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.data.image_codec import ImageCodecError
 from remem_vla_ros.data.lerobot import (ROW_GROUP_ROWS, EpisodeRecord, IMAGE_STRUCT,
-                                        Placement, camera_key, capture_key, data_schema)
+                                        EXPERT_KEY, Placement, camera_key, capture_key,
+                                        data_schema)
 from remem_vla_ros.data.stats import compute_stats, image_stats
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 GRIPPER_TYPES = ('std_msgs/msg/Float64MultiArray', 'std_msgs/msg/Float64')
 STRING = 'std_msgs/msg/String'
+BOOL = 'std_msgs/msg/Bool'
 
 
 @dataclass
@@ -56,6 +64,7 @@ class EpisodeReport:
     bag: str
     episode: int
     frames: int = 0
+    policy_frames: int = 0                    # frames the policy drove (intervention topic)
     dropped: str | None = None                # why the episode was dropped, if it was
     stale: list[tuple[float, float]] = field(default_factory=list)   # (start, end) s
     cut: tuple[int, int] | None = None        # grid range kept by on_stale=cut
@@ -100,11 +109,13 @@ def _index_pass(bag: Bag, profile: BagProfile) -> dict[str, Any]:
         if types[g.command_topic] not in GRIPPER_TYPES:
             raise BagError(f'{bag.path}: topic {g.command_topic} has type '
                            f'{types[g.command_topic]}, expected one of {GRIPPER_TYPES}')
-    optional = [t for t in (profile.instruction_topic, profile.episode_marker_topic)
-                if t and t in bag.topics]
-    if profile.instruction_topic in optional and bag.topics[profile.instruction_topic] != STRING:
-        raise BagError(f'{bag.path}: topic {profile.instruction_topic} has type '
-                       f'{bag.topics[profile.instruction_topic]}, expected {STRING}')
+    optional = [t for t in (profile.instruction_topic, profile.episode_marker_topic,
+                            profile.intervention_topic) if t and t in bag.topics]
+    for topic, expected in ((profile.instruction_topic, STRING),
+                            (profile.intervention_topic, BOOL)):
+        if topic in optional and bag.topics[topic] != expected:
+            raise BagError(f'{bag.path}: topic {topic} has type {bag.topics[topic]}, '
+                           f'expected {expected}')
     if profile.episode_marker_topic and profile.episode_marker_topic not in bag.topics:
         bag.require(profile.episode_marker_topic, 'episode markers')
     streams = {t: Stream(t) for t in [*cams.values(), js, *([g.command_topic]
@@ -112,6 +123,9 @@ def _index_pass(bag: Bag, profile: BagProfile) -> dict[str, Any]:
     header_time = profile.time_source == 'header'
     instruction = None
     markers: list[int] = []
+    # None: the bag has no intervention topic (a plain demo); else (receive ns, expert drives).
+    interventions: list[tuple[int, bool]] | None = \
+        [] if profile.intervention_topic in optional else None
     joint_columns: dict[tuple[str, ...], list[int]] = {}
     wanted = [*profile.joint_names, *([g.joint] if g.joint else [])]
     for topic, receive_ns, raw in bag.messages([*streams, *optional]):
@@ -121,6 +135,10 @@ def _index_pass(bag: Bag, profile: BagProfile) -> dict[str, Any]:
         if topic == profile.instruction_topic:
             if instruction is None:
                 instruction = bag.deserialize(raw, STRING, topic).data
+            continue
+        if topic == profile.intervention_topic:
+            # std_msgs carry no header: receive time, as for the gripper command topic.
+            interventions.append((receive_ns, bool(bag.deserialize(raw, BOOL, topic).data)))
             continue
         stream = streams[topic]
         if topic == js:
@@ -160,7 +178,22 @@ def _index_pass(bag: Bag, profile: BagProfile) -> dict[str, Any]:
                            f'the one before it (non-monotonic {profile.time_source} stamps); '
                            f'try --time-source receive')
     return {'cams': cams, 'types': types, 'streams': streams, 'instruction': instruction,
-            'markers': markers}
+            'markers': markers, 'interventions': interventions}
+
+
+def expert_at(interventions: list[tuple[int, bool]] | None, grid: np.ndarray) -> np.ndarray:
+    """Per grid point, whether the expert drove: the last intervention message at or before
+    it (False before the first); all True for a bag without the topic (None)."""
+    if interventions is None:
+        return np.ones(grid.shape, dtype=bool)
+    if not interventions:
+        return np.zeros(grid.shape, dtype=bool)
+    stamps = np.array([ns for ns, _ in interventions], dtype=np.int64)
+    values = np.array([v for _, v in interventions], dtype=bool)
+    order = np.argsort(stamps, kind='stable')       # receive order is the bag's order
+    stamps, values = stamps[order], values[order]
+    index = np.searchsorted(stamps, grid, side='right') - 1
+    return np.where(index >= 0, values[np.maximum(index, 0)], False)
 
 
 def _gripper_series(index: dict[str, Any], profile: BagProfile) -> tuple[np.ndarray, np.ndarray]:
@@ -233,9 +266,11 @@ def plan_episodes(bag: Bag, profile: BagProfile, index: dict[str, Any]) -> list[
         # No gripper message yet (a command topic before the first command) reads as open.
         gripper = np.where(g_index >= 0, g_binary[np.maximum(g_index, 0)], 0.0)
         state = np.concatenate([joints[sel[js]], gripper[:, None]], 1).astype(np.float32)
+        expert = expert_at(index['interventions'], grid)[:-1]
+        report.policy_frames = int((~expert).sum())
         plans.append({
             'report': report, 'grid': grid, 'selection': sel,
-            'state': state[:-1], 'action': state[1:],
+            'state': state[:-1], 'action': state[1:], 'expert': expert,
             'capture': {**{name: stamps[topic][sel[topic]][:-1] / 1e9
                            for name, topic in cams.items()},
                         'joint_states': stamps[js][sel[js]][:-1] / 1e9}})
@@ -282,6 +317,7 @@ class _EpisodeWriter:
             pa.array(p['state'][ks].reshape(-1)), p['state'].shape[1])
         columns['action'] = pa.FixedSizeListArray.from_arrays(
             pa.array(p['action'][ks].reshape(-1)), p['action'].shape[1])
+        columns[EXPERT_KEY] = pa.array(p['expert'][ks], pa.bool_())
         for name, values in p['capture'].items():
             columns[capture_key(name)] = pa.array(values[ks], pa.float64())
         columns['timestamp'] = pa.array((ks / self.fps).astype(np.float32))

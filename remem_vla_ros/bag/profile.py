@@ -60,6 +60,9 @@ class BagProfile:
     instruction: str | None = None          # used when neither the CLI nor a sidecar gives one
     instruction_topic: str | None = '/instruction'   # std_msgs/String; its first message
     episode_marker_topic: str | None = None  # each message there starts a new episode
+    # std_msgs/Bool, True while the expert (a teleoperator, a scripted takeover) drives and
+    # False while the policy does: HG-DAgger recordings. A bag without it is all expert.
+    intervention_topic: str | None = '/intervention'
     fps: float = 10.0
     image_size: int = 256                   # square output side
     image_format: str = DEFAULT_IMAGE_FORMAT
@@ -90,6 +93,10 @@ class BagProfile:
         check(1 <= self.jpeg_quality <= 100, 'jpeg_quality must be in [1, 100]')
         check(self.time_source in TIME_SOURCES, f'time_source must be one of {TIME_SOURCES}, '
               f'got {self.time_source!r}')
+        for key in ('instruction_topic', 'episode_marker_topic', 'intervention_topic'):
+            topic = getattr(self, key)
+            check(topic is None or topic.startswith('/'), f'{key} must be absolute or null, '
+                  f'got {topic!r}')
         check(self.on_stale in STALE_POLICIES, f'on_stale must be one of {STALE_POLICIES}, got '
               f'{self.on_stale!r}')
         g = self.gripper

@@ -52,6 +52,9 @@ class Recording:
     stamps_back_at_s: float | None = None   # one wrist frame stamped 0.5 s in the past here
     markers_s: tuple[float, ...] = ()       # episode-marker messages (std_msgs/String)
     gripper_commands: bool = False    # also /gripper_controller/commands at close/open
+    # (time, the expert drives) on /intervention (std_msgs/Bool): an HG-DAgger takeover
+    interventions_s: tuple[tuple[float, bool], ...] = ()
+    intervention_type: str = 'std_msgs/msg/Bool'   # another type: a bad bag
     seed: int = 0
     start_ns: int = 1_700_000_000_000_000_000
 
@@ -156,6 +159,10 @@ def write_recording(path: str | Path, rec: Recording | None = None) -> Path:
     for t in rec.markers_s:
         events.append((ns + int(t * 1e9), '/episode_marker', 'std_msgs/msg/String',
                        String(data='start')))
+    for t, expert in rec.interventions_s:
+        message = TYPESTORE.types['std_msgs/msg/Bool'](data=expert) \
+            if rec.intervention_type == 'std_msgs/msg/Bool' else String(data=str(expert))
+        events.append((ns + int(t * 1e9), '/intervention', rec.intervention_type, message))
     if rec.gripper_commands:
         Command = TYPESTORE.types['std_msgs/msg/Float64MultiArray']
         Layout = TYPESTORE.types['std_msgs/msg/MultiArrayLayout']

@@ -19,6 +19,12 @@ old (profile); stale stretches are cut (longest fresh stretch kept), drop the ep
 binary gripper; action at t = state at t+1. Images: centre-cropped square, resized to
 image_size, stored JPEG q95 (or PNG) inside the parquet.
 
+HG-DAgger takeovers: a bag with std_msgs/Bool on /intervention (profile intervention_topic;
+True while the expert or teleoperator drives, False while the policy does) marks each frame in
+the is_expert_action column (the last value at or before it; False before the first). A bag
+without the topic is a plain demo, all expert. Training gives the policy's frames no action
+loss (train policy_action_weight); the summary counts them per episode.
+
 The output appears only when complete (written beside it as DIR.partial-*, then renamed).
 '''
 EPILOG = '''\

@@ -26,6 +26,9 @@ overrides (key=value, any field of the preset; model.* overrides the model prese
                                   stay spread over episodes of one length)
   init=DIR                        fine-tune: start from the weights of checkpoint DIR (same
                                   model config; fresh optimizer, schedule and stream)
+  policy_action_weight=0          action-loss weight of frames the policy drove (takeover demos,
+                                  is_expert_action false): 0 (default) learns the expert's
+                                  actions alone, as HG-DAgger; 1 learns the policy's own too
   replay_frames=1536              the slots only walk (carry memory); the loss reads frames drawn
                                   from a ring of the last N walked, each with its exact memory
   model.use_state=true model.action_frame=relative   the head models chunk minus joint state

@@ -19,7 +19,8 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from remem_vla_ros.data.image_codec import decode_bytes
-from remem_vla_ros.data.lerobot import (DATA_PATH, EPISODES_PATH, DatasetError, read_info)
+from remem_vla_ros.data.lerobot import (DATA_PATH, EPISODES_PATH, EXPERT_KEY, DatasetError,
+                                        read_info)
 
 CAMERA_PREFIX = 'observation.images.'
 
@@ -33,6 +34,9 @@ class EpisodeData:
     state: np.ndarray                # (T, S) float32
     action: np.ndarray               # (T, A) float32
     task: str
+    # (T,) bool: the action is the expert's, not the policy's before a takeover
+    # (data/lerobot.py EXPERT_KEY); all True for a dataset without the column.
+    expert: np.ndarray
 
     @property
     def length(self) -> int:
@@ -149,14 +153,21 @@ class LeRobotDataset:
         row = self.episodes[episode]
         cams = [CAMERA_PREFIX + c for c in self.camera_names]
         images: dict[str, list[bytes]] = {c: [] for c in self.camera_names}
-        state, action = [], []
-        for table in self._episode_tables(episode, [*cams, 'observation.state', 'action']):
+        state, action, expert = [], [], []
+        flagged = EXPERT_KEY in self.features     # datasets of other tools may lack it
+        columns = [*cams, 'observation.state', 'action', *([EXPERT_KEY] if flagged else [])]
+        for table in self._episode_tables(episode, columns):
             for c in self.camera_names:
                 images[c] += [v['bytes'] for v in table[CAMERA_PREFIX + c].to_pylist()]
             state.append(np.asarray(table['observation.state'].to_pylist(), np.float32))
             action.append(np.asarray(table['action'].to_pylist(), np.float32))
-        data = EpisodeData(images=images, state=np.concatenate(state),
-                           action=np.concatenate(action), task=row['tasks'][0])
+            if flagged:
+                expert.append(np.asarray(table[EXPERT_KEY].to_pylist(), bool))
+        state = np.concatenate(state)
+        data = EpisodeData(images=images, state=state, action=np.concatenate(action),
+                           task=row['tasks'][0],
+                           expert=np.concatenate(expert) if flagged else
+                           np.ones(state.shape[0], bool))
         if data.length != row['length']:
             raise DatasetError(f'{self._data_file(row)}: episode {episode} has {data.length} '
                                f'rows, its metadata says {row["length"]}')

@@ -51,6 +51,11 @@ def capture_key(name: str) -> str:
     return f'capture_time.{name}'
 
 
+# Extra column: whether the frame's action is the expert's (a demo, or after a takeover) rather
+# than the policy's own (before an HG-DAgger takeover); bag/episode.py says how it is read.
+EXPERT_KEY = 'is_expert_action'
+
+
 def make_features(camera_names: tuple[str, ...], image_size: int, state_names: tuple[str, ...],
                   action_names: tuple[str, ...]) -> dict[str, dict[str, Any]]:
     """info.json ``features`` for our datasets, in column order."""
@@ -62,6 +67,7 @@ def make_features(camera_names: tuple[str, ...], image_size: int, state_names: t
                                      'names': list(state_names)}
     features['action'] = {'dtype': 'float32', 'shape': [len(action_names)],
                           'names': list(action_names)}
+    features[EXPERT_KEY] = {'dtype': 'bool', 'shape': [1], 'names': None}
     for cam in (*camera_names, 'joint_states'):
         features[capture_key(cam)] = {'dtype': 'float64', 'shape': [1], 'names': None}
     features['timestamp'] = {'dtype': 'float32', 'shape': [1], 'names': None}

@@ -11,7 +11,9 @@ training episodes, dealt round-robin to ranks, so ranks see disjoint episodes.
 The action target at frame t is the chunk actions[t : t + K]; past the episode's end it is
 padded with the last action (the robot holding still) and ``action_mask`` is False there, so
 those steps add nothing to the loss. ``loss_weight`` weights each frame's action loss: 1, or
-``keyframe_weight`` at departure keyframes (data/keyframes.py).
+``keyframe_weight`` at departure keyframes (data/keyframes.py), times ``policy_action_weight``
+(0 by default) where the policy drove the frame rather than the expert (HG-DAgger takeover
+demos; the dataset's is_expert_action column).
 
 Start slots (``start_slots``, off by default; not in the paper) are extra slots that walk only
 the first ``start_frames`` frames of an episode, then draw another (seeded) and reset. An
@@ -69,6 +71,10 @@ class StreamConfig:
     prefetch_frames: int = 4
     keyframe_weight: float = 1.0     # action-loss weight of departure keyframes (1: uniform)
     keyframe_follow: int = 0         # frames after each keyframe that get its weight too
+    # Action-loss weight factor of the frames the policy drove (is_expert_action false, before
+    # an HG-DAgger takeover): 0 trains on the expert's actions alone; the frames still walk
+    # memory, so the expert's answer is learnt from the history the policy made.
+    policy_action_weight: float = 0.0
     start_slots: int = 0             # extra slots that walk only episodes' first frames
     start_frames: int = 10           # how many first frames a start slot walks
     stagger: bool = True             # slot i first walks a lead-in of i * L / B frames
@@ -137,8 +143,9 @@ class SlotStreamer:
         return np.stack([decode_bytes(data.images[c][t]) for c in self.cameras])  # (V, H, W, 3)
 
     def _weights(self, data: EpisodeData) -> np.ndarray:
-        return keyframe_weights(data.state, data.action, self.config.chunk_size,
-                                self.config.keyframe_weight, self.config.keyframe_follow)
+        weights = keyframe_weights(data.state, data.action, self.config.chunk_size,
+                                   self.config.keyframe_weight, self.config.keyframe_follow)
+        return np.where(data.expert, weights, weights * self.config.policy_action_weight)
 
     def _read(self, slot: _Slot, episode: int) -> tuple[EpisodeData, np.ndarray]:
         """The episode and its per-frame action-loss weights."""
@@ -149,7 +156,8 @@ class SlotStreamer:
             data = self.dataset.read_episode(episode)
             keep = self.config.start_frames
             self.prefixes[episode] = (EpisodeData({c: v[:keep] for c, v in data.images.items()},
-                                                  data.state, data.action, data.task),
+                                                  data.state, data.action, data.task,
+                                                  data.expert),
                                       self._weights(data))
         return self.prefixes[episode]
 

@@ -124,7 +124,7 @@ def save_checkpoint(policy, directory: str | os.PathLike, info: CheckpointInfo) 
     info = CheckpointInfo(config=info.config, fps=info.fps, joint_names=info.joint_names,
                           normalization=normalization, extra=info.extra)
     tensors = {name: t.detach().cpu().contiguous() for name, t in policy.state_dict().items()
-               if name not in _external_weights(policy)}
+               if name not in external_weights(policy)}
     tmp_weights, tmp_config = path / (WEIGHTS_FILE + '.tmp'), path / (CONFIG_FILE + '.tmp')
     save_file(tensors, str(tmp_weights), metadata={'format': FORMAT})
     tmp_config.write_text(json.dumps(info.to_json(), indent=2) + '\n')
@@ -175,7 +175,7 @@ def load_checkpoint(directory: str | os.PathLike, device: str = 'cpu'):
     except ConfigError as error:
         raise CheckpointError(f'{path}: {error}') from None
     expected = {name: t for name, t in policy.state_dict().items()
-                if name not in _external_weights(policy)}
+                if name not in external_weights(policy)}
     missing = sorted(set(expected) - set(tensors))
     unexpected = sorted(set(tensors) - set(expected))
     wrong = sorted(name for name in set(expected) & set(tensors)
@@ -191,7 +191,7 @@ def load_checkpoint(directory: str | os.PathLike, device: str = 'cpu'):
     return policy.to(device).eval(), info
 
 
-def _external_weights(policy) -> set[str]:
+def external_weights(policy) -> set[str]:
     """State-dict keys that come from ``backbone.pretrained`` rather than the checkpoint."""
     if policy.config.backbone.kind == 'qwen3vl' and policy.config.backbone.pretrained:
         return {name for name in policy.state_dict() if name.startswith('backbone.')}

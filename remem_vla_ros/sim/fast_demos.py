@@ -12,7 +12,10 @@ long-horizon demo). The instruction goes on /instruction. bag2dataset converts t
 its default profile.
 
 A takeover demo (``takeover``, sim/takeover.py) records the same topics while a checkpoint
-drives until the expert takes over: the policy's own history, then the expert's answer.
+drives until the expert takes over: the policy's own history, then the expert's answer. It also
+records who drove on /intervention (std_msgs/Bool, False from the start, True at the takeover,
+as an HG-DAgger teleoperation rig records it), which bag2dataset turns into the
+is_expert_action column: training learns the expert's actions alone, from the policy's history.
 
 ``image_format='png'`` records lossless PNG CompressedImage instead (about 6 times the bytes),
 for ``bag2dataset --image-format png``: then the dataset's frames are the renders closed-loop
@@ -46,6 +49,7 @@ JPEG_QUALITY = 95
 CAMERA_TOPICS = {'wrist': '/wrist_camera/color/image_raw',
                  'third_person': '/third_person_camera/color/image_raw'}
 GRIPPER_JOINT = 'robotiq_85_left_knuckle_joint'
+INTERVENTION_TOPIC = '/intervention'     # bag2dataset's default profile reads it
 START_NS = 1_700_000_000_000_000_000
 
 
@@ -62,6 +66,11 @@ class _BagEvents:
     def _header(self, ns: int):
         return self.types['std_msgs/msg/Header'](stamp=self.types['builtin_interfaces/msg/Time'](
             sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id='')
+
+    def intervention(self, t: float, expert: bool) -> None:
+        """Who drives from ``t`` on: the expert (True) or the policy."""
+        self.events.append((START_NS + int(round(t * 1e9)), INTERVENTION_TOPIC,
+                            'std_msgs/msg/Bool', self.types['std_msgs/msg/Bool'](data=expert)))
 
     def __call__(self, t: float, state, scene) -> None:
         self.last_t = t
@@ -166,9 +175,12 @@ def _record_takeover(task, seed, path, options, kinematics, image_format,
     events = _BagEvents(typestore, image_format)
     events.events.append((START_NS, '/instruction', 'std_msgs/msg/String',
                           typestore.types['std_msgs/msg/String'](data=instruction)))
+    events.intervention(0.0, False)
     outcome = run_episode(task, seed, 'takeover', options, source.runner, kinematics,
                           observer=events, execute_ticks=source.execute_ticks,
                           takeover=source.takeover)
+    if outcome.taken_over_s is not None:
+        events.intervention(outcome.taken_over_s, True)
     summary = {'bag': None, 'task': task, 'seed': seed, 'success': outcome.success,
                'cause': outcome.cause or ('' if outcome.taken_over_s is not None else
                                           'the policy never got to the takeover'),

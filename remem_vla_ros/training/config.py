@@ -40,6 +40,8 @@ class TrainConfig:
     keyframe_weight: float = 1.0         # action-loss weight of departure keyframes (1: uniform)
     keyframe_follow: int = 0             # frames after each keyframe weighted as it is (the
                                          # move's start, data/keyframes.py); 0: keyframes only
+    policy_action_weight: float = 0.0    # action-loss weight factor of frames the policy drove
+                                         # (before a takeover; is_expert_action): 0 = HG-DAgger
     start_slots: int = 0                 # extra slots walking only episodes' first frames
     start_frames: int = 10               # first frames a start slot walks (1 s at 10 Hz)
     stagger_slots: bool = True           # slot i first walks i/B of an episode: phases spread
@@ -74,6 +76,9 @@ class TrainConfig:
               f'keyframe_weight must be >= 1 (1: uniform), got {self.keyframe_weight}')
         check(self.keyframe_follow >= 0,
               f'keyframe_follow must be >= 0 frames, got {self.keyframe_follow}')
+        check(math.isfinite(self.policy_action_weight) and 0 <= self.policy_action_weight <= 1,
+              f'policy_action_weight must be in [0, 1] (0: the expert\'s actions alone), got '
+              f'{self.policy_action_weight}')
         check(self.replay_frames >= 0,
               f'replay_frames must be >= 0 (0: off), got {self.replay_frames}')
         check(math.isfinite(self.image_noise) and self.image_noise >= 0,

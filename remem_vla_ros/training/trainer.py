@@ -156,13 +156,16 @@ class Trainer:
                 prefetch_workers=config.prefetch_workers,
                 prefetch_frames=config.prefetch_frames,
                 keyframe_weight=config.keyframe_weight, keyframe_follow=config.keyframe_follow,
+                policy_action_weight=config.policy_action_weight,
                 start_slots=config.start_slots,
                 start_frames=config.start_frames, stagger=config.stagger_slots))
         except StreamError as error:
             raise TrainError(str(error)) from None
         # The same weights on every rank: seed before building.
         torch.manual_seed(config.seed)
-        self.policy = ReMemVLA(c).to(self.device)
+        # A fine-tune's checkpoint holds a tiny backbone's weights (pretrained or seeded): its
+        # backbone.pretrained directory need not exist here, as for loading it to run.
+        self.policy = ReMemVLA(c, load_pretrained=not config.init).to(self.device)
         stats = self.dataset.stats
         self.policy.set_normalization(self._action_stats(stats), stats['observation.state'])
         if self.policy_config.use_state:
@@ -224,7 +227,7 @@ class Trainer:
         'resume', for the error."""
         from safetensors.torch import load_file
 
-        from remem_vla_ros.model.checkpoint import CheckpointError, read_info
+        from remem_vla_ros.model.checkpoint import CheckpointError, external_weights, read_info
         try:
             info = read_info(directory)
             info.check_matches(camera_names=self.policy_config.camera_names,
@@ -235,8 +238,13 @@ class Trainer:
             raise TrainError(f'cannot {verb} from {directory}: its model config differs from '
                              f'this run\'s (config hash {info.config.hash()} vs '
                              f'{self.policy_config.hash()}); use the same preset and overrides')
-        self.policy.load_state_dict(load_file(str(directory / 'model.safetensors')),
-                                    strict=strict)
+        missing, unexpected = self.policy.load_state_dict(
+            load_file(str(directory / 'model.safetensors')), strict=False)
+        # A pretrained Qwen3-VL backbone comes from backbone.pretrained, not the checkpoint.
+        missing = sorted(set(missing) - external_weights(self.policy))
+        if strict and (missing or unexpected):
+            raise TrainError(f'cannot {verb} from {directory}: its weights do not fit this '
+                             f'model (missing {missing[:5]}, unexpected {unexpected[:5]})')
 
     def _init_from(self, directory: Path) -> None:
         """Fine-tune: the weights of the checkpoint at ``directory``, including its

@@ -198,6 +198,32 @@ def test_instruction_sources_and_gripper_command_topic(tmp_path):
     assert LeRobotDataset(tmp_path / 'b').task(0) == 'from the CLI'
 
 
+def test_interventions_say_which_frames_the_expert_drove(tmp_path, capsys):
+    # An HG-DAgger takeover: the policy drives from the start, the expert from 1.5 s on; a
+    # plain demo (no topic) beside it is all expert.
+    takeover = write_recording(tmp_path / 'a_takeover', Recording(
+        interventions_s=((0.0, False), (1.5, True)), **SMALL))
+    plain = write_recording(tmp_path / 'b_plain', Recording(seed=2, **SMALL))
+    late = write_recording(tmp_path / 'c_late', Recording(seed=3, interventions_s=(
+        (0.5, True), (1.0, False), (2.0, True)), **SMALL))
+    summary = convert([takeover, plain, late], tmp_path / 'ds', profile(), progress=False)
+    ds = LeRobotDataset(tmp_path / 'ds')
+    grid = [np.array([f.timestamp for f in ds.frames(e, decode=False)]) for e in range(3)]
+    expert = [ds.read_episode(e).expert for e in range(3)]
+    # The grid starts at the first joint state (t = 0); a frame is the expert's from the
+    # first message at or before its grid point; before the first message, the policy's.
+    np.testing.assert_array_equal(expert[0], grid[0] >= 1.5 - 1e-6)
+    assert expert[1].all() and expert[1].size == ds.episode_length(1)
+    np.testing.assert_array_equal(expert[2], ((grid[2] >= 0.5 - 1e-6) & (grid[2] < 1.0 - 1e-6))
+                                  | (grid[2] >= 2.0 - 1e-6))
+    assert summary.reports[0].policy_frames == int((~expert[0]).sum()) == 15
+    assert 'driven by the policy' in '\n'.join(summary.lines())
+    assert check_dataset(tmp_path / 'ds') == []
+    # Turned off in the profile, the topic is ignored: all expert.
+    convert([takeover], tmp_path / 'off', profile(intervention_topic=None), progress=False)
+    assert LeRobotDataset(tmp_path / 'off').read_episode(0).expert.all()
+
+
 def test_append_adds_episodes_and_keeps_old_files(tmp_path):
     a = write_recording(tmp_path / 'a', Recording(**SMALL))
     b = write_recording(tmp_path / 'b', Recording(seed=3, instruction='press the button',
@@ -244,6 +270,11 @@ def write_bad(tmp_path, kind):
     if kind == 'unknown_type':
         return write_recording(path, Recording(**SMALL)), \
             'topic /instruction \\(camera third_person\\) has type std_msgs/msg/String'
+    if kind == 'intervention_type':
+        return write_recording(path, Recording(interventions_s=((0.0, False),),
+                                               intervention_type='std_msgs/msg/String',
+                                               **SMALL)), \
+            'topic /intervention has type std_msgs/msg/String, expected std_msgs/msg/Bool'
     if kind == 'empty':
         from rosbags.rosbag2 import Writer
         with Writer(path, version=9) as writer:
@@ -254,7 +285,7 @@ def write_bad(tmp_path, kind):
 
 
 BAD = ['truncated', 'missing_topic', 'unsupported_encoding', 'size_change', 'non_monotonic',
-       'unknown_type', 'empty', 'joint_mismatch']
+       'unknown_type', 'empty', 'joint_mismatch', 'intervention_type']
 
 
 @pytest.mark.parametrize('kind', BAD)

@@ -135,6 +135,12 @@ def test_takeover_demos_convert_and_a_failed_one_writes_no_bag(tmp_path):
     # The dataset's last state has the block's return: the arm above the left pad.
     _, action = ds.read_state_action(0)
     assert not np.allclose(action[-1, :6], action[0, :6], atol=0.1)
+    # The frames before the takeover are marked as the policy's (no action loss), the rest
+    # as the expert's: the bag's /intervention says who drove.
+    expert = ds.read_episode(0).expert
+    first = int(np.argmax(expert))
+    assert not expert[:first].any() and expert[first:].all()
+    assert abs(first - 10 * results[0]['taken_over_s']) <= 1
 
     still = TakeoverSource(Still(make_episode('spatial', SEED, start_pad='left'), kinematics))
     results = record_demos('spatial', [SEED], tmp_path / 'still', {'start_pad': 'left'},

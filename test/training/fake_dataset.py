@@ -12,8 +12,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from remem_vla_ros.data.image_codec import encode
-from remem_vla_ros.data.lerobot import (DatasetWriter, EpisodeRecord, IMAGE_STRUCT, camera_key,
-                                        capture_key, data_schema, make_features)
+from remem_vla_ros.data.lerobot import (EXPERT_KEY, DatasetWriter, EpisodeRecord, IMAGE_STRUCT,
+                                        camera_key, capture_key, data_schema, make_features)
 from remem_vla_ros.data.stats import compute_stats, image_stats
 
 JOINTS = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
@@ -30,9 +30,12 @@ def frame(phase: float, camera: int, size: int) -> np.ndarray:
 
 def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
                   cameras=CAMERAS, drop_feature: str | None = None,
-                  still_joint: int | None = None) -> Path:
+                  still_joint: int | None = None,
+                  policy_frames: dict[int, int] | None = None) -> Path:
     """:param still_joint: that joint held at -pi/2 with microradians of round-off, as the
-        simulated expert's wrist_2."""
+        simulated expert's wrist_2.
+    :param policy_frames: episode -> how many of its first frames the policy drove (a
+        takeover demo's is_expert_action false); the rest, and other episodes, the expert."""
     state_names = (*JOINTS, 'gripper')
     features = make_features(cameras, size, state_names, state_names)
     if drop_feature:
@@ -54,6 +57,7 @@ def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
                                            IMAGE_STRUCT) for c in cameras}
         columns['observation.state'] = pa.array(states[:-1].tolist(), pa.list_(pa.float32(), 7))
         columns['action'] = pa.array(states[1:].tolist(), pa.list_(pa.float32(), 7))
+        columns[EXPERT_KEY] = pa.array(np.arange(n) >= (policy_frames or {}).get(e, 0))
         for c in (*cameras, 'joint_states'):
             columns[capture_key(c)] = pa.array(np.arange(n) / 10.0)
         columns['timestamp'] = pa.array((np.arange(n) / 10.0).astype(np.float32))

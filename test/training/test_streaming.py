@@ -101,6 +101,26 @@ def test_loss_weights_are_the_episodes_keyframe_weights_at_the_served_frame(data
     s.close()
 
 
+def test_frames_the_policy_drove_walk_memory_with_no_action_loss(tmp_path):
+    # Episode 0 is a takeover demo whose first 5 frames the policy drove.
+    ds = LeRobotDataset(write_dataset(tmp_path / 'ds', (8, 6), policy_frames={0: 5}))
+    for factor, before in ((0.0, 0.0), (0.5, 0.5)):
+        s = SlotStreamer(ds, [0], StreamConfig(slots=1, chunk_size=4, stagger=False,
+                                               keyframe_weight=1.0,
+                                               policy_action_weight=factor))
+        batches = [s.next_batch() for _ in range(8)]
+        s.close()
+        # Every frame is served, in order, from a reset: memory walks the policy's history...
+        assert [int(b['frame'][0]) for b in batches] == list(range(8))
+        assert batches[0]['reset'][0] and not any(b['reset'][0] for b in batches[1:])
+        # ...and only the expert's actions are targets (or, asked for, the policy's weighted).
+        assert [float(b['loss_weight'][0]) for b in batches] == [before] * 5 + [1.0] * 3
+    # A dataset of other tools without the column: every frame the expert's.
+    bare = LeRobotDataset(write_dataset(tmp_path / 'bare', (8, 6),
+                                        drop_feature='is_expert_action'))
+    assert bare.read_episode(0).expert.all()
+
+
 def test_start_slots_walk_only_first_frames_and_resume_draws_the_same(dataset):
     a = stream(dataset, slots=2, start_slots=2, start_frames=3)
     assert a.rows == 4

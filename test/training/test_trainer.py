@@ -3,13 +3,16 @@
 """The trainer: loss falls, resets give fresh memory, exact resume, clear errors before step 1."""
 import json
 import os
+import shutil
 
 import pytest
 import torch
-from safetensors.torch import load_file
+from safetensors.torch import load_file, save_file
 
 from remem_vla_ros.cli.train import main as train_main
+from remem_vla_ros.model.backbones.tiny import PRETRAINED_WEIGHTS
 from remem_vla_ros.model.checkpoint import load_checkpoint
+from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.training.config import TrainConfigError, load_train_config
 from remem_vla_ros.training.trainer import Trainer, TrainError
 from fake_dataset import write_dataset
@@ -44,6 +47,9 @@ def test_overrides_parse_and_typos_suggest():
         load_train_config('config/train/tiny.yaml', ['keyframe_weight=0.5'])
     with pytest.raises(TrainConfigError, match='keyframe_follow must be >= 0 frames, got -2'):
         load_train_config('config/train/tiny.yaml', ['keyframe_follow=-2'])
+    for bad in ('2', 'nan', '-0.1'):
+        with pytest.raises(TrainConfigError, match='policy_action_weight must be in \\[0, 1\\]'):
+            load_train_config('config/train/tiny.yaml', [f'policy_action_weight={bad}'])
     with pytest.raises(TrainConfigError, match='need start_slots >= 0'):
         load_train_config('config/train/tiny.yaml', ['start_slots=-1'])
 
@@ -157,10 +163,19 @@ def test_resume_is_exact(dataset, tmp_path, extra):
 
 
 def test_init_starts_a_new_run_from_a_checkpoints_weights(dataset, tmp_path):
-    Trainer(config(dataset, tmp_path / 'base', 'checkpoint_every=100')).fit()
+    # The base run's tiny backbone is a pretrained one (here: the seeded weights, scaled),
+    # whose directory is gone by the fine-tune: the checkpoint brings those weights.
+    pretrained = tmp_path / 'pretrained'
+    pretrained.mkdir()
+    seeded = ReMemVLA(config(dataset, tmp_path / 'x').policy_config()).backbone.state_dict()
+    save_file({k: v * 1.1 for k, v in seeded.items()}, str(pretrained / PRETRAINED_WEIGHTS))
+    backbone = f'model.backbone.pretrained={pretrained}'
+    Trainer(config(dataset, tmp_path / 'base', 'checkpoint_every=100', backbone)).fit()
+    shutil.rmtree(pretrained)
     base = weights(tmp_path / 'base')
+    assert torch.equal(base['backbone.norm.weight'], seeded['norm.weight'] * 1.1)
     tuned = Trainer(config(dataset, tmp_path / 'tuned', f'init={tmp_path / "base"}',
-                           'seed=5'))
+                           'seed=5', backbone))
     # Before any step the model is the checkpoint's, not the seed's fresh initialisation.
     now = {k: v.detach() for k, v in tuned.policy.state_dict().items()}
     for key in base:
@@ -171,7 +186,7 @@ def test_init_starts_a_new_run_from_a_checkpoints_weights(dataset, tmp_path):
     assert any(not torch.equal(base[k], after[k]) for k in base)  # and it trains on
     # Another model config, or init together with resume, is refused before any step.
     with pytest.raises(TrainError, match='cannot init from .*model config differs'):
-        Trainer(config(dataset, tmp_path / 'other', f'init={tmp_path / "base"}',
+        Trainer(config(dataset, tmp_path / 'other', f'init={tmp_path / "base"}', backbone,
                        'model.memory.frame_beta=0.9'))
     with pytest.raises(TrainError, match='cannot init from'):
         Trainer(config(dataset, tmp_path / 'none', f'init={tmp_path / "missing"}'))
