@@ -608,9 +608,11 @@ def build_parser() -> argparse.ArgumentParser:
         'and finishes the task. The demos show the memory decision from the histories the '
         'policy makes, which plain demos never do. An episode the policy never brings to the '
         'takeover, or the expert cannot finish, writes no bag (gen_demos.json says why); '
-        'exit status 1 only if none was written. Tasks: spatial. Caution: training reads '
-        'the policy-driven frames as targets too (no loss mask yet), and fine-tuning on such '
-        'demos made the closed loop worse (BENCHMARKS.md, eighteenth attempt).')
+        'exit status 1 only if none was written. Tasks: spatial. The bag records who drove '
+        'on /intervention (std_msgs/Bool); bag2dataset marks the policy\'s frames '
+        '(is_expert_action) and training gives them no action loss, as HG-DAgger does '
+        '(BENCHMARKS.md, nineteenth attempt; unmasked, the eighteenth made the closed loop '
+        'worse).')
     group.add_argument('--takeover', metavar='CHECKPOINT',
                        help='checkpoint directory that drives until the takeover')
     group.add_argument('--takeover-delay', type=float, metavar='S',

@@ -157,9 +157,12 @@ class DatasetWriter:
         """A writer whose staging ``root`` starts as a copy (hard links) of ``existing``."""
         info = read_info(existing)
         if abs(info['fps'] - fps) > 1e-9 or info['features'] != features:
+            differ = sorted(k for k in set(info['features']) | set(features)
+                            if info['features'].get(k) != features.get(k))
             raise DatasetError(f'{existing}: cannot append, its fps/features differ from this '
-                               f'conversion (fps {info["fps"]} vs {fps}); convert into a new '
-                               f'directory instead')
+                               f'conversion (fps {info["fps"]} vs {fps}; features differing: '
+                               f'{", ".join(differ) or "none"}); convert into a new directory '
+                               f'instead')
         writer = cls(root, features, fps, robot_type, metadata)
         for path in sorted(existing.rglob('*')):
             target = root / path.relative_to(existing)

@@ -240,6 +240,16 @@ def test_append_adds_episodes_and_keeps_old_files(tmp_path):
     assert len(list(ds.frames(1, decode=False))) == ds.episode_length(1)
     with pytest.raises(DatasetError, match='already exists'):
         convert([b], tmp_path / 'ds', profile(), progress=False)
+    # A dataset converted before is_expert_action existed: appending names the difference
+    # and leaves it as it was.
+    info_path = tmp_path / 'ds/meta/info.json'
+    info = json.loads(info_path.read_text())
+    del info['features']['is_expert_action']
+    info_path.write_text(json.dumps(info))
+    with pytest.raises(DatasetError, match='features differing: is_expert_action'):
+        convert([b], tmp_path / 'ds', profile(), append=True, progress=False)
+    assert json.loads(info_path.read_text()) == info
+    assert not list(tmp_path.glob('ds.partial-*'))
 
 
 # -- bad input: one clear error naming bag and topic, nothing half-written ---------------------
