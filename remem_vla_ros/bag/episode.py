@@ -4,12 +4,12 @@
 
 Pass 1 (``index_bag``) reads every message of the profile's topics once, keeping only small
 things: stamps (read from the CDR header without deserialising images), joint positions,
-gripper values, the instruction, episode markers, interventions. The grid, the selection of messages,
-staleness and actions are computed from that alone (a picklable BagPlan). The converter then
-gives each episode its final place in the dataset, and pass 2 (``write_frames``) reads the
-camera topics again, decodes only the selected images, and streams rows in frame order straight
-into the episode's data file, holding a few frames at a time: memory does not grow with the
-bag's length, and no byte is copied twice.
+gripper values, the instruction, episode markers, interventions. The grid, the selection of
+messages, staleness and actions are computed from that alone (a picklable BagPlan). The
+converter then gives each episode its final place in the dataset, and pass 2 (``write_frames``)
+reads the camera topics again, decodes only the selected images, and streams rows in frame
+order straight into the episode's data file, holding a few frames at a time: memory does not
+grow with the bag's length, and no byte is copied twice.
 
 Action at grid point t = the state at t + 1 (six absolute joint positions and the binary
 gripper), so an episode of G grid points has G - 1 frames.

@@ -198,7 +198,7 @@ def test_instruction_sources_and_gripper_command_topic(tmp_path):
     assert LeRobotDataset(tmp_path / 'b').task(0) == 'from the CLI'
 
 
-def test_interventions_say_which_frames_the_expert_drove(tmp_path, capsys):
+def test_interventions_say_which_frames_the_expert_drove(tmp_path):
     # An HG-DAgger takeover: the policy drives from the start, the expert from 1.5 s on; a
     # plain demo (no topic) beside it is all expert.
     takeover = write_recording(tmp_path / 'a_takeover', Recording(

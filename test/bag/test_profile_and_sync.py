@@ -30,6 +30,10 @@ def test_overrides_and_their_errors(tmp_path):
         load_profile(overrides={'on_stale': 'ignore'})
     with pytest.raises(ProfileError, match='exactly one of joint or command_topic'):
         load_profile(overrides={'gripper': {'command_topic': '/g', 'joint': 'j'}})
+    with pytest.raises(ProfileError, match="intervention_topic must be absolute or null, got "
+                       "'intervention'"):
+        load_profile(overrides={'intervention_topic': 'intervention'})
+    assert load_profile(overrides={'intervention_topic': None}).intervention_topic is None
     (tmp_path / 'bad.yaml').write_text('cameras: [\n')
     with pytest.raises(ProfileError, match='not valid YAML'):
         load_profile(tmp_path / 'bad.yaml')
