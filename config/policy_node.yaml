@@ -19,6 +19,7 @@ policy_node:
     joint_states_topic: /joint_states
     joint_prefix: ''
     trajectory_topic: /scaled_joint_trajectory_controller/joint_trajectory
+    intervention_topic: ''
     gripper:
       command_topic: /gripper_controller/commands
       joint_name: robotiq_85_left_knuckle_joint

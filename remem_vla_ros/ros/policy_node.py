@@ -10,7 +10,9 @@ Interface:
   rest), the gripper command (Float64MultiArray, on change),
   /diagnostics, ``~/action_chunk`` (the raw chunk, Float64MultiArray K x 7) and
   ``~/past_frame_prediction`` (the POP image, computed only while someone subscribes);
-- serves ``~/reset_episode`` (std_srvs/Trigger) and ``~/enable`` (std_srvs/SetBool).
+- serves ``~/reset_episode`` (std_srvs/Trigger) and ``~/enable`` (std_srvs/SetBool);
+- with ``intervention_topic`` set, publishes there who drives (std_msgs/Bool, True while
+  disabled: the operator), for HG-DAgger recordings bag2dataset reads.
 
 A thread of its own drives the ticks at the checkpoint's fps on an absolute schedule, so joint
 states and services stay responsive in the executor while the model runs. All decisions are
@@ -30,9 +32,9 @@ import cv2
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CompressedImage, Image, JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -73,6 +75,11 @@ PARAMETERS = (
     ParameterSpec('joint_prefix', '', 'prefix of the UR joint names (the driver\'s tf_prefix)'),
     ParameterSpec('trajectory_topic', '/scaled_joint_trajectory_controller/joint_trajectory',
                   'JointTrajectory command topic of the UR controller'),
+    ParameterSpec('intervention_topic', '', 'empty = off; else publish std_msgs/Bool there '
+                  '(transient local) at start and on every ~/enable change: True while the '
+                  'policy is disabled (the operator drives), False while it executes. Record '
+                  'it with the demos of an HG-DAgger session and bag2dataset gives the '
+                  'policy\'s frames no action loss'),
     ParameterSpec('gripper.command_topic', '/gripper_controller/commands',
                   'gripper command topic (Float64MultiArray, 0 open, 1 closed)'),
     ParameterSpec('gripper.joint_name', 'robotiq_85_left_knuckle_joint',
@@ -367,6 +374,12 @@ class PolicyNode(Node):
         self.chunk_pub = self.create_publisher(Float64MultiArray, '~/action_chunk', 10)
         self.pop_pub = self.create_publisher(Image, '~/past_frame_prediction', 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.intervention_pub = self.create_publisher(
+            Bool, values['intervention_topic'], QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL)) \
+            if values['intervention_topic'] else None
+        self._publish_intervention()
         self.create_service(Trigger, '~/reset_episode', self._on_reset)
         self.create_service(SetBool, '~/enable', self._on_enable)
         self.ticks = 0
@@ -593,9 +606,16 @@ class PolicyNode(Node):
             self.controller.enabled = request.data
             if not request.data:
                 self._publish(self.controller.hold(time.monotonic(), 'disabled'))
+            self._publish_intervention()
         response.success = True
         response.message = 'executing' if request.data else 'holding'
         return response
+
+    def _publish_intervention(self) -> None:
+        """Who drives, for an HG-DAgger recording: the operator while the policy is
+        disabled."""
+        if self.intervention_pub is not None:
+            self.intervention_pub.publish(Bool(data=not self.controller.enabled))
 
     # -- diagnostics ---------------------------------------------------------------------------
 

@@ -11,7 +11,8 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
-from std_msgs.msg import Float64MultiArray, String
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -80,6 +81,11 @@ class Rig:
         self.diag = {}
         self.steps = []         # policy_node's episode_step, every diagnostics message
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
+        self.interventions = []     # who drives (True: the operator), as a recorder sees it
+        node.create_subscription(Bool, '/intervention',
+                                 lambda m: self.interventions.append(m.data), QoSProfile(
+                                     depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                     durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.reset = node.create_client(Trigger, '/policy_node/reset_episode')
         self.enable = node.create_client(SetBool, '/policy_node/enable')
 
@@ -145,8 +151,11 @@ def check_trajectory(msg, stamped=False):
 
 def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     rig = Rig(ros)
-    start(launch, checkpoint, 'auto_start:=true')
+    start(launch, checkpoint, 'auto_start:=true', 'intervention_topic:=/intervention')
     rig.wait(lambda: len(rig.trajectories) >= 15, '15 trajectories from policy_node', 60)
+    # Executing from the start: the policy drives (latched, so a late recorder gets it too).
+    rig.wait(lambda: rig.interventions, 'who drives, on /intervention')
+    assert rig.interventions == [False]
     for msg in rig.trajectories:
         check_trajectory(msg)
     # The mock arm (the UR controller's rules) accepted them all, and the arm went where the
@@ -229,9 +238,10 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     rig.publishing = True
     rig.wait(lambda: rig.policy('holding') == '', 'executing again when cameras return')
 
-    # Disabled: nothing is published.
+    # Disabled: nothing is published, and /intervention says the operator drives now.
     assert call_service(ros.executor, rig.enable, SetBool.Request(data=False)).success
     rig.wait(lambda: rig.policy('holding') == 'disabled', 'holding when disabled')
+    rig.wait(lambda: rig.interventions[-1:] == [True], 'the operator driving, on /intervention')
     ros.spin_for(0.5)
     count = len(rig.trajectories)
     ros.spin_for(1.0)
