@@ -33,8 +33,8 @@ import pyarrow.parquet as pq
 from remem_vla_ros.bag.images import IMAGE_TYPES, ImageError, to_stored
 from remem_vla_ros.bag.profile import BagProfile
 from remem_vla_ros.bag.reading import Bag, BagError, bag_sha256, header_stamp_ns
-from remem_vla_ros.bag.sync import (first_decrease, longest_fresh_run, make_grid, select,
-                                    stale_stretches)
+from remem_vla_ros.bag.sync import (first_decrease, held, longest_fresh_run, make_grid,
+                                    select, stale_stretches)
 from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.data.image_codec import ImageCodecError
 from remem_vla_ros.data.lerobot import (ROW_GROUP_ROWS, EpisodeRecord, IMAGE_STRUCT,
@@ -191,9 +191,7 @@ def expert_at(interventions: list[tuple[int, bool]] | None, grid: np.ndarray) ->
     stamps = np.array([ns for ns, _ in interventions], dtype=np.int64)
     values = np.array([v for _, v in interventions], dtype=bool)
     order = np.argsort(stamps, kind='stable')       # receive order is the bag's order
-    stamps, values = stamps[order], values[order]
-    index = np.searchsorted(stamps, grid, side='right') - 1
-    return np.where(index >= 0, values[np.maximum(index, 0)], False)
+    return held(stamps[order], values[order], grid, False)
 
 
 def _gripper_series(index: dict[str, Any], profile: BagProfile) -> tuple[np.ndarray, np.ndarray]:
@@ -262,9 +260,8 @@ def plan_episodes(bag: Bag, profile: BagProfile, index: dict[str, Any]) -> list[
             continue
         grid = grid[a:b]
         sel = {t: s.index[a:b] for t, s in selections.items()}
-        g_index = np.searchsorted(g_stamps, grid, side='right') - 1
         # No gripper message yet (a command topic before the first command) reads as open.
-        gripper = np.where(g_index >= 0, g_binary[np.maximum(g_index, 0)], 0.0)
+        gripper = held(g_stamps, g_binary, grid, 0.0)
         state = np.concatenate([joints[sel[js]], gripper[:, None]], 1).astype(np.float32)
         expert = expert_at(index['interventions'], grid)[:-1]
         report.policy_frames = int((~expert).sum())

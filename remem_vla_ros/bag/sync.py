@@ -39,6 +39,13 @@ def select(stamps_ns: np.ndarray, grid_ns: np.ndarray) -> Selection:
     return Selection(index=index.astype(np.int64), age_s=age)
 
 
+def held(stamps_ns: np.ndarray, values: np.ndarray, grid_ns: np.ndarray, before) -> np.ndarray:
+    """Sample and hold: each grid time's value of the latest message at or before it
+    (``stamps_ns`` non-decreasing), ``before`` where no message came yet."""
+    index = select(stamps_ns, grid_ns).index
+    return np.where(index >= 0, values[np.maximum(index, 0)], before)
+
+
 def first_decrease(stamps_ns: np.ndarray) -> int | None:
     """Position of the first stamp earlier than its predecessor, or None if monotonic."""
     bad = np.flatnonzero(np.diff(stamps_ns) < 0)
