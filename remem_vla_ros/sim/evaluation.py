@@ -68,7 +68,18 @@ def episode_duration(task: str, seed: int, options: dict[str, Any] | None,
     return Expert(episode, kinematics, POLICY_HZ).duration + TAIL_S
 
 
-class _ExpertPolicy:
+class _Actor:
+    """What run_episode asks every actor besides its ticks."""
+
+    taken_at: float | None = None     # when an expert took the arm (TakeoverPolicy only)
+
+    def finished(self, t: float) -> bool:
+        """Whether the episode may end before ``duration`` (TakeoverPolicy: the expert's plan
+        is done); the others run the whole episode."""
+        return False
+
+
+class _ExpertPolicy(_Actor):
     """The expert's (or the memoryless oracle's) plan of the scene's episode."""
 
     def __init__(self, scene: Scene, kinematics: UR5Kinematics, memoryless: bool,
@@ -80,12 +91,6 @@ class _ExpertPolicy:
         self.closed = False
         self.duration = self.expert.duration + TAIL_S
         self.perturbations = perturbations
-
-    taken_at = None           # no takeover: the expert drives throughout
-
-    def finished(self, t: float) -> bool:
-        """Whether the episode may end before ``duration``: never."""
-        return False
 
     def act(self, t: float, arm: MockArm) -> None:
         offset = None
@@ -144,7 +149,7 @@ def trajectory_command(trajectory, first_point_s: float = 0.1) -> TrajectoryComm
     return TrajectoryCommand(list(UR_JOINT_NAMES), points)
 
 
-class CheckpointPolicy:
+class CheckpointPolicy(_Actor):
     """PolicyRunner + PolicyController as policy_node runs them, on the simulated clock.
 
     ``latency_s`` > 0 plays policy_node's forward pass in real time: the tick's trajectory and
@@ -179,13 +184,6 @@ class CheckpointPolicy:
         self.in_flight: list[tuple[float, str, Any]] = []    # (due, kind, command)
         self.pair_by_stamp = pair_by_stamp
         self.captured: tuple[float, dict[str, np.ndarray], Any] | None = None
-
-    taken_at: float | None = None     # when an expert took the arm (TakeoverPolicy)
-
-    def finished(self, t: float) -> bool:
-        """Whether the episode may end before ``duration`` (TakeoverPolicy: the expert's plan
-        is done); a checkpoint runs the whole episode."""
-        return False
 
     def capture(self, t: float, state) -> None:
         """The next tick's frames, taken now, with the arm's ``state`` they show."""
