@@ -188,10 +188,9 @@ def expert_at(interventions: list[tuple[int, bool]] | None, grid: np.ndarray) ->
         return np.ones(grid.shape, dtype=bool)
     if not interventions:
         return np.zeros(grid.shape, dtype=bool)
-    stamps = np.array([ns for ns, _ in interventions], dtype=np.int64)
-    values = np.array([v for _, v in interventions], dtype=bool)
-    order = np.argsort(stamps, kind='stable')       # receive order is the bag's order
-    return held(stamps[order], values[order], grid, False)
+    # Receive stamps, in the bag's time order (Bag.messages): already non-decreasing.
+    return held(np.array([ns for ns, _ in interventions], dtype=np.int64),
+                np.array([v for _, v in interventions], dtype=bool), grid, False)
 
 
 def _gripper_series(index: dict[str, Any], profile: BagProfile) -> tuple[np.ndarray, np.ndarray]:
