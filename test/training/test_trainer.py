@@ -195,6 +195,33 @@ def test_init_starts_a_new_run_from_a_checkpoints_weights(dataset, tmp_path):
     assert not (tmp_path / 'other' / 'metrics.jsonl').exists()
 
 
+def test_init_from_a_qwen3vl_run_reads_its_backbone_from_the_pretrained_directory(
+        dataset, tmp_path):
+    # A pretrained Qwen3-VL stays in backbone.pretrained: its checkpoints leave the backbone
+    # out (gigabytes, frozen), so init must read it from there, not call it missing. Here a
+    # tiny random Qwen3-VL written as a Hugging Face directory stands in for Qwen3-VL-2B.
+    from remem_vla_ros.model.backbones.qwen3vl import Qwen3VLBackbone
+    from remem_vla_ros.model.config import preset
+    stand_in = Qwen3VLBackbone(preset('tiny-qwen3vl').backbone)
+    pretrained = tmp_path / 'qwen'
+    stand_in.model.save_pretrained(pretrained)
+    stand_in.tokenizer.save_pretrained(pretrained)
+    # Pretrained Qwen3-VL refuses images under 256x256, as its processor would upscale them.
+    qwen = ['model_preset=tiny-qwen3vl', f'model.backbone.pretrained={pretrained}',
+            'model.image_size=256', 'steps=1']
+    Trainer(config(dataset, tmp_path / 'base', *qwen)).fit()
+    stored = load_file(str(tmp_path / 'base' / 'model.safetensors'))
+    assert stored and not any(k.startswith('backbone.') for k in stored)
+    tuned = Trainer(config(dataset, tmp_path / 'tuned', f'init={tmp_path / "base"}', *qwen))
+    now = tuned.policy.state_dict()
+    for key, value in stored.items():
+        assert torch.equal(value, now[key]), key
+    backbone = {k: v for k, v in now.items() if k.startswith('backbone.')}
+    assert backbone
+    for key, value in stand_in.state_dict().items():
+        assert torch.equal(value, backbone[f'backbone.{key}']), key
+
+
 def test_bad_inputs_fail_before_the_first_step(dataset, tmp_path):
     with pytest.raises(TrainError, match='cameras'):
         Trainer(config(dataset, tmp_path / 'a', "model.camera_names=['wrist', 'left']",
