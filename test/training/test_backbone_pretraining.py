@@ -64,6 +64,15 @@ def test_a_policy_loads_the_pretrained_backbone_frozen_and_its_checkpoint_needs_
     assert torch.equal(loaded.state_dict()[name], policy.state_dict()[name])
     with pytest.raises(FileNotFoundError, match='pretrain-backbone'):
         ReMemVLA(config)
+    # A checkpoint directory also serves as backbone.pretrained: its frozen backbone, reused.
+    reused = ReMemVLA(preset('tiny').replace(**{'backbone.pretrained': str(tmp_path / 'ckpt')}))
+    backbone = {k: v for k, v in policy.state_dict().items() if k.startswith('backbone.')}
+    assert backbone and all(torch.equal(reused.state_dict()[k], v) for k, v in backbone.items())
+    assert not torch.equal(reused.state_dict()['action_queries'],
+                           policy.state_dict()['action_queries'])    # only the backbone
+    with pytest.raises(ValueError, match='does not fit this backbone config'):
+        ReMemVLA(preset('tiny').replace(**{'backbone.pretrained': str(tmp_path / 'ckpt'),
+                                           'backbone.width': 32, 'memory.width': 32}))
 
 
 def test_weights_of_another_shape_are_refused(pretrained):

@@ -13,7 +13,9 @@ real token, so left padding does not shift them.
 A seeded random init is nearly blind: its outputs at the query positions change by well under
 1 % between frames (BENCHMARKS.md, "Memory ablation"). ``backbone.pretrained`` names a directory
 written by ``remem-vla pretrain-backbone`` (training/backbone_pretraining.py): weights learned
-self-supervised on simulated frames, loaded here and then frozen like the seeded ones.
+self-supervised on simulated frames, loaded here and then frozen like the seeded ones. It may
+also name a policy checkpoint directory, whose frozen backbone is then reused: a fresh clone has
+the committed checkpoint but not the pretraining directory it was trained from.
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ from remem_vla_ros.model.embeddings import sinusoid
 
 BYTE_VOCAB = 256
 PRETRAINED_WEIGHTS = 'backbone.safetensors'   # in a ``remem-vla pretrain-backbone`` directory
+POLICY_WEIGHTS = 'model.safetensors'         # in a policy checkpoint (model/checkpoint.py)
 
 
 class Block(nn.Module):
@@ -89,12 +92,22 @@ class TinyBackbone(Backbone):
         self.freeze()
 
     def load_pretrained(self, directory: str) -> None:
+        """The weights of a ``pretrain-backbone`` directory, or the backbone's of a policy
+        checkpoint directory (its ``backbone.*`` tensors)."""
         from safetensors.torch import load_file
         path = Path(directory) / PRETRAINED_WEIGHTS
-        if not path.is_file():
-            raise FileNotFoundError(f'backbone.pretrained={directory}: {PRETRAINED_WEIGHTS} not '
-                                    f'found (write one with remem-vla pretrain-backbone)')
-        tensors = load_file(str(path))
+        policy = Path(directory) / POLICY_WEIGHTS
+        if path.is_file():
+            tensors = load_file(str(path))
+        elif policy.is_file():
+            path = policy
+            tensors = {name[len('backbone.'):]: value
+                       for name, value in load_file(str(policy)).items()
+                       if name.startswith('backbone.')}
+        else:
+            raise FileNotFoundError(
+                f'backbone.pretrained={directory}: neither {PRETRAINED_WEIGHTS} (write one with '
+                f'remem-vla pretrain-backbone) nor a policy checkpoint\'s {POLICY_WEIGHTS} found')
         expected = self.state_dict()
         wrong = sorted(set(expected) ^ set(tensors)) + sorted(
             n for n in set(expected) & set(tensors) if expected[n].shape != tensors[n].shape)
