@@ -12,14 +12,18 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Random(os.getpid()).randint(1, 100))')
 export PYTHONUNBUFFERED := 1
 
-# The memory ablation as last run for BENCHMARKS.md ("ninth attempt": the spatial task, dual
-# against no recurrent queries, about 70 min on 2 CPU cores). The committed checkpoint's own
-# recipe is in checkpoints/tiny-memory-dual/RECIPE.md.
-ABLATION_ARGS ?= --tasks spatial --variants dual none --demos 100 --steps 16000 \
-	--eval-episodes 50 --ros-episodes 2 --execute-ticks 15 --perturb-rate 0.3 \
+# The memory ablation as last run for BENCHMARKS.md ("twentieth attempt": the spatial task, the
+# committed checkpoint's recipe and frozen backbone, the memory levels against each other;
+# about 40 min a variant on 2 CPU cores). The checkpoint's recipe and how its backbone was
+# pretrained: checkpoints/tiny-memory-dual/RECIPE.md.
+ABLATION_ARGS ?= --tasks spatial --variants dual none chunk frame --demos 40 --steps 16000 \
+	--eval-episodes 60 --ros-episodes 0 --execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 \
+	--image-format png --backbone-steps 0 \
+	--train-option model.backbone.pretrained=checkpoints/tiny-memory-dual \
 	--train-option model.action_head.prediction=sample --train-option model.use_state=true \
 	--train-option model.action_frame=relative --train-option model.action_head.noise_samples=4 \
-	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10
+	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10 \
+	--train-option replay_frames=1536
 
 .PHONY: venv demo arm-demo ablation test bench bench-model bench-bag2dataset bench-gpu docs clean
 
