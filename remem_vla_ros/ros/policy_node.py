@@ -59,6 +59,11 @@ UR_JOINTS = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_
 # builds its controller from them, so it runs what this node runs.
 _CONTROL, _SAFETY, _SMOOTHING = ControllerConfig(), SafetyConfig(), SmoothingConfig()
 
+# The last message kept for subscribers that join later (ROS 1's latched topics): a recorder
+# started after policy_node still learns who drives.
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 PARAMETERS = (
     ParameterSpec('checkpoint', '', 'checkpoint directory (config.json + model.safetensors); '
                   'required'),
@@ -375,10 +380,7 @@ class PolicyNode(Node):
         self.pop_pub = self.create_publisher(Image, '~/past_frame_prediction', 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.intervention_pub = self.create_publisher(
-            Bool, values['intervention_topic'], QoSProfile(
-                depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL)) \
-            if values['intervention_topic'] else None
+            Bool, values['intervention_topic'], LATCHED) if values['intervention_topic'] else None
         self._publish_intervention()
         self.create_service(Trigger, '~/reset_episode', self._on_reset)
         self.create_service(SetBool, '~/enable', self._on_enable)

@@ -26,7 +26,7 @@ import torch
 from remem_vla_ros.data.dataset import LeRobotDataset
 from remem_vla_ros.data.lerobot import DatasetError
 from remem_vla_ros.data.streaming import SlotStreamer, StreamConfig, StreamError
-from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
+from remem_vla_ros.model.checkpoint import CheckpointInfo, WEIGHTS_FILE, save_checkpoint
 from remem_vla_ros.model.normalization import STILL_HALF_RANGE
 from remem_vla_ros.model.heads import resize
 from remem_vla_ros.model.policy import ReMemVLA
@@ -239,7 +239,7 @@ class Trainer:
                              f'this run\'s (config hash {info.config.hash()} vs '
                              f'{self.policy_config.hash()}); use the same preset and overrides')
         missing, unexpected = self.policy.load_state_dict(
-            load_file(str(directory / 'model.safetensors')), strict=False)
+            load_file(str(directory / WEIGHTS_FILE)), strict=False)
         # A pretrained Qwen3-VL backbone comes from backbone.pretrained, not the checkpoint.
         missing = sorted(set(missing) - external_weights(self.policy))
         if strict and (missing or unexpected):

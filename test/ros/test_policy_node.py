@@ -11,7 +11,6 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -22,7 +21,7 @@ from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.ros.conversions import time_to_ns, time_to_seconds
 from remem_vla_ros.ros.graph import call_service, wait_for_service
-from remem_vla_ros.ros.policy_node import publish_schedule, trajectory_msg
+from remem_vla_ros.ros.policy_node import LATCHED, publish_schedule, trajectory_msg
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
 
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
@@ -83,9 +82,7 @@ class Rig:
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.interventions = []     # who drives (True: the operator), as a recorder sees it
         node.create_subscription(Bool, '/intervention',
-                                 lambda m: self.interventions.append(m.data), QoSProfile(
-                                     depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                     durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                                 lambda m: self.interventions.append(m.data), LATCHED)
         self.reset = node.create_client(Trigger, '/policy_node/reset_episode')
         self.enable = node.create_client(SetBool, '/policy_node/enable')
 

@@ -26,12 +26,12 @@ import torch.nn.functional as F
 from torch import nn
 
 from remem_vla_ros.model.backbones.base import Backbone, Prompt, seeded
+from remem_vla_ros.model.checkpoint import WEIGHTS_FILE
 from remem_vla_ros.model.config import BackboneConfig
 from remem_vla_ros.model.embeddings import sinusoid
 
 BYTE_VOCAB = 256
 PRETRAINED_WEIGHTS = 'backbone.safetensors'   # in a ``remem-vla pretrain-backbone`` directory
-POLICY_WEIGHTS = 'model.safetensors'         # in a policy checkpoint (model/checkpoint.py)
 
 
 class Block(nn.Module):
@@ -96,7 +96,7 @@ class TinyBackbone(Backbone):
         checkpoint directory (its ``backbone.*`` tensors)."""
         from safetensors.torch import load_file
         path = Path(directory) / PRETRAINED_WEIGHTS
-        policy = Path(directory) / POLICY_WEIGHTS
+        policy = Path(directory) / WEIGHTS_FILE
         if path.is_file():
             tensors = load_file(str(path))
         elif policy.is_file():
@@ -107,7 +107,7 @@ class TinyBackbone(Backbone):
         else:
             raise FileNotFoundError(
                 f'backbone.pretrained={directory}: neither {PRETRAINED_WEIGHTS} (write one with '
-                f'remem-vla pretrain-backbone) nor a policy checkpoint\'s {POLICY_WEIGHTS} found')
+                f'remem-vla pretrain-backbone) nor a policy checkpoint\'s {WEIGHTS_FILE} found')
         expected = self.state_dict()
         wrong = sorted(set(expected) ^ set(tensors)) + sorted(
             n for n in set(expected) & set(tensors) if expected[n].shape != tensors[n].shape)
