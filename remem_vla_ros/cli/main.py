@@ -119,6 +119,17 @@ def _ddim_steps_valid(args: argparse.Namespace, command: str,
     return True
 
 
+def add_control_options(parser, where: str = '') -> None:
+    """--execute-ticks and --ddim-steps: policy_node's execute_ticks and ddim_steps, for the
+    commands that run a checkpoint in closed loop. ``where``: what they apply to, if not all."""
+    parser.add_argument('--execute-ticks', type=int, metavar='N',
+                        help=f'{where}ticks each chunk is followed before the next replaces it '
+                        '(policy_node\'s execute_ticks; default: its default)')
+    parser.add_argument('--ddim-steps', type=int, metavar='N',
+                        help=f'{where}DDIM steps per action chunk (policy_node\'s ddim_steps; '
+                        'default: the checkpoint\'s)')
+
+
 def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = True):
     """The --perturb-* flags as a Perturbation; None without them; False (reported) if they are
     invalid or the recording cannot perturb (``can_perturb``)."""
@@ -378,12 +389,22 @@ def _probe(args: argparse.Namespace) -> int:
     from remem_vla_ros.experiments.pad_probe import probe
     from remem_vla_ros.experiments.readout_probe import readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
+    if args.decision_tick is None and args.closed_loop:
+        print('remem-vla probe: --closed-loop needs --decision-tick T (the tick it compares)',
+              file=sys.stderr)
+        return 2
+    if not _execute_ticks_valid(args, 'probe') or not _ddim_steps_valid(args, 'probe'):
+        return 2
     try:
         if args.decision_tick is None:
             report = probe(args.checkpoint, args.seed, args.draws)
         else:
             report = readout_probe(args.checkpoint, args.decision_tick, args.per_pad,
-                                   args.seed, progress=not args.no_progress)
+                                   args.seed, progress=not args.no_progress,
+                                   closed_loop=args.closed_loop,
+                                   closed_loop_seed=args.closed_loop_seed,
+                                   execute_ticks=args.execute_ticks,
+                                   ddim_steps=args.ddim_steps or 0)
     except (CheckpointError, ValueError) as error:
         print(f'remem-vla probe: {error}', file=sys.stderr)
         return 1
@@ -618,10 +639,7 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument('--takeover-delay', type=float, metavar='S',
                        help='the expert takes over a random 0-S s after it could (drawn from '
                        f'the seed; default {DEFAULT_MAX_DELAY_S:g})')
-    group.add_argument('--execute-ticks', type=int, metavar='N',
-                       help='ticks each chunk is followed (as eval\'s; default: policy_node\'s)')
-    group.add_argument('--ddim-steps', type=int, metavar='N',
-                       help='DDIM steps per chunk (as eval\'s; default: the checkpoint\'s)')
+    add_control_options(group, 'the checkpoint driving: ')
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')
     demos.set_defaults(func=_gen_demos)
 
@@ -649,12 +667,7 @@ def build_parser() -> argparse.ArgumentParser:
                           'real time)')
     evaluate.add_argument('--max-duration', type=float, metavar='S',
                           help='seconds per checkpoint episode (default: the demo\'s length)')
-    evaluate.add_argument('--execute-ticks', type=int, metavar='N',
-                          help='ticks each chunk is followed before the next replaces it '
-                          '(policy_node\'s execute_ticks; default: its default)')
-    evaluate.add_argument('--ddim-steps', type=int, metavar='N',
-                          help='DDIM steps per action chunk (policy_node\'s ddim_steps; '
-                          'default: the checkpoint\'s)')
+    add_control_options(evaluate)
     evaluate.add_argument('--command-latency', type=float, metavar='S',
                           help='fast mode: each tick\'s commands reach the arm S s after its '
                           'observation, as policy_node\'s do after its forward pass in real '
@@ -775,7 +788,12 @@ def build_parser() -> argparse.ArgumentParser:
                     'connector, action condition) how often a linear read-out fitted on the '
                     'other episodes names the start pad at tick T (chance 1/3): where the '
                     'accuracy drops, the pad is lost. T = 135 is the return\'s decision (the '
-                    'arm rests at the centre before it turns to the pad).')
+                    'arm rests at the centre before it turns to the pad). With --closed-loop N '
+                    'too: run N closed-loop episodes of the checkpoint (fast mode) and print, '
+                    'per stage at tick T of the policy\'s own history, how often the read-out '
+                    'fitted on the teacher-forced episodes names its pad, and how far its '
+                    'features lie from its pad\'s teacher-forced ones (drift, in distances '
+                    'between pads).')
     probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
@@ -783,6 +801,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help='the read-out probe at policy tick T (10 Hz) instead')
     probe.add_argument('--per-pad', type=int, default=20,
                        help='read-out probe: episodes per start pad (20)')
+    probe.add_argument('--closed-loop', type=int, default=0, metavar='N',
+                       help='read-out probe: also N closed-loop episodes (default 0)')
+    probe.add_argument('--closed-loop-seed', type=int, default=100_000, metavar='S',
+                       help='their first seed (100000, the evaluation\'s)')
+    add_control_options(probe, '--closed-loop: ')
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')
     probe.set_defaults(func=_probe)
 

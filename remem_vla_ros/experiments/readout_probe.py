@@ -20,11 +20,19 @@ more than the episode-to-episode variation.
 Last, the chunk itself: joint 0 at its end, per episode, for the same few noise seeds in every
 episode, and the share of its variance that is within episodes (``noise_share``). Near 1, the
 head picks its mode by the noise and ignores the episode.
+
+With ``closed_loop`` > 0 it also runs that many closed-loop episodes of the checkpoint (fast
+mode, the evaluation's seeds) and takes the same stages at tick T of the policy's own history.
+Per stage: how often the read-out fitted on all the teacher-forced episodes names the pad of a
+closed-loop one, and how far the closed-loop features lie from their pad's teacher-forced
+centroid (``drift``, in units of the distance between pad centroids). A policy trained on the
+demos' histories meets its own in closed loop; where its features leave the demos' cloud, what
+the head learned there does not apply.
 """
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -56,18 +64,69 @@ def held_out_accuracy(features: np.ndarray, labels: np.ndarray, ridge: float = R
     fold = np.zeros(len(labels), dtype=int)
     for k in range(classes):
         fold[labels == k] = np.arange(counts[k])
-    targets = np.eye(classes)[labels]
     right = 0
     for j in range(counts[0]):
         keep = fold != j
-        mean, std = x[keep].mean(0), x[keep].std(0)
-        std = np.where(std > 1e-12, std, np.inf)
-        a, held = (x[keep] - mean) / std, (x[~keep] - mean) / std
-        prior = targets[keep].mean(0)
-        # The dual form: one equation per episode kept, however many features.
-        weights = a.T @ np.linalg.solve(a @ a.T + ridge * np.eye(len(a)), targets[keep] - prior)
-        right += int((np.argmax(held @ weights + prior, axis=1) == labels[~keep]).sum())
+        name = fit_read_out(x[keep], labels[keep], classes, ridge)
+        right += int((name(x[~keep]) == labels[~keep]).sum())
     return right / len(labels)
+
+
+def fit_read_out(features: np.ndarray, labels: np.ndarray, classes: int,
+                 ridge: float = RIDGE) -> Callable[[np.ndarray], np.ndarray]:
+    """A one-vs-rest ridge classifier with an intercept, fitted on (N, F) ``features``: the
+    standardisation of each feature is the fit set's (a constant one becomes 0). :return: a
+    function from (M, F) features to (M,) class indices."""
+    x = np.asarray(features, dtype=np.float64).reshape(len(labels), -1)
+    mean, std = x.mean(0), x.std(0)
+    std = np.where(std > 1e-12, std, np.inf)
+    a = (x - mean) / std
+    targets = np.eye(classes)[labels]
+    prior = targets.mean(0)
+    # The dual form: one equation per episode, however many features.
+    weights = a.T @ np.linalg.solve(a @ a.T + ridge * np.eye(len(a)), targets - prior)
+
+    def name(other: np.ndarray) -> np.ndarray:
+        held = (np.asarray(other, dtype=np.float64).reshape(len(other), -1) - mean) / std
+        return np.argmax(held @ weights + prior, axis=1)
+    return name
+
+
+def drift(teacher: np.ndarray, teacher_labels: np.ndarray, closed: np.ndarray,
+          closed_labels: np.ndarray, classes: int = 3) -> dict[str, float | None]:
+    """How far closed-loop features lie from the teacher-forced ones of their pad.
+
+    Distances are Euclidean, unstandardised, in units of the mean distance between the
+    teacher-forced pad centroids (``between``):
+    ``teacher_forced``: a teacher-forced episode's mean distance to its pad's centroid (its own
+    spread); ``closed_loop``: the same for the closed-loop episodes, to the teacher-forced
+    centroid of their pad; ``shift``: how far the closed-loop mean is from the teacher-forced
+    mean; ``closed_loop_between``: the distance between the closed-loop pad centroids (None
+    unless every pad has a closed-loop episode). 0 / 0 / 0 / 1: the closed loop looks like
+    the teacher-forced episodes."""
+    x = np.asarray(teacher, dtype=np.float64).reshape(len(teacher_labels), -1)
+    y = np.asarray(closed, dtype=np.float64).reshape(len(closed_labels), -1)
+    centroids = np.stack([x[teacher_labels == k].mean(0) for k in range(classes)])
+
+    def mean_between(c: np.ndarray) -> float:
+        return float(np.mean([np.linalg.norm(c[i] - c[j]) for i in range(classes)
+                              for j in range(i)]))
+
+    between = mean_between(centroids)
+    if between <= 1e-12:
+        return {'teacher_forced': None, 'closed_loop': None, 'shift': None,
+                'closed_loop_between': None}
+
+    def spread(z: np.ndarray, labels: np.ndarray) -> float:
+        return float(np.linalg.norm(z - centroids[labels], axis=1).mean()) / between
+
+    present = all((closed_labels == k).any() for k in range(classes))
+    return {'teacher_forced': round(spread(x, teacher_labels), 3),
+            'closed_loop': round(spread(y, closed_labels), 3),
+            'shift': round(float(np.linalg.norm(y.mean(0) - x.mean(0))) / between, 3),
+            'closed_loop_between': round(mean_between(np.stack(
+                [y[closed_labels == k].mean(0) for k in range(classes)])) / between, 3)
+            if present else None}
 
 
 def noise_share(ends: np.ndarray) -> float:
@@ -126,19 +185,27 @@ def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, i
 
 
 def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int = 100_000,
-                  progress: bool = True) -> dict[str, Any]:
-    """Per stage, the held-out accuracy of naming the start pad at ``tick``."""
+                  progress: bool = True, closed_loop: int = 0,
+                  closed_loop_seed: int = 100_000, execute_ticks: int | None = None,
+                  ddim_steps: int = 0) -> dict[str, Any]:
+    """Per stage, the held-out accuracy of naming the start pad at ``tick``; with
+    ``closed_loop`` > 0, the same stages in that many closed-loop episodes (seeds from
+    ``closed_loop_seed``; ``execute_ticks`` and ``ddim_steps`` as ``remem-vla eval`` takes them,
+    0 DDIM steps: the checkpoint's) against the teacher-forced ones."""
     import torch
     from tqdm import tqdm
 
-    from remem_vla_ros.model.checkpoint import load_checkpoint
+    from remem_vla_ros.inference.runner import PolicyRunner
     from remem_vla_ros.sim.perturbation import Perturbation
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
     if tick < 0 or per_pad < 2:
         raise ValueError(f'need tick >= 0 and at least 2 episodes per pad, got tick {tick}, '
                          f'{per_pad} per pad')
-    policy, info = load_checkpoint(checkpoint)
+    if closed_loop < 0:
+        raise ValueError(f'closed_loop must be >= 0 episodes, got {closed_loop}')
+    runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps)
+    policy, info = runner.policy, runner.info
     config = policy.config
     kinematics = UR5Kinematics()
     # Every episode has its own seed, so its own perturbations: episodes of one fold (one
@@ -162,7 +229,39 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int
         _, memory, _ = policy.sample_actions(observation, memory, steps=1)   # chunk unused
     observation = {'images': images[:, tick], 'instructions': instructions,
                    'state': states[:, tick]}
-    trace = policy.trace(observation, memory)
+    trace, stages = _stages(policy, observation, memory)
+    accuracy = {name: (round(held_out_accuracy(x, labels), 3) if x.size else None)
+                for name, x in stages.items()}
+    # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
+    ends = np.array([[float(policy.decode_chunk(
+        trace['condition'][i:i + 1], states[i:i + 1, tick],
+        torch.Generator().manual_seed(d))[0, -1, 0]) for d in range(NOISE_DRAWS)]
+        for i in range(len(episodes))])
+    report = {'checkpoint': str(checkpoint), 'tick': tick, 'time_s': round(tick / info.fps, 2),
+              'episodes': len(episodes), 'seeds': [seed, seed + len(episodes) - 1],
+              'chance': round(1 / len(PADS), 3),
+              # A blind stage's accuracy scatters about chance by this (binomial) much.
+              'chance_standard_error': round(math.sqrt(2 / 9 / len(episodes)), 3),
+              'ridge': RIDGE,
+              'pad_held_out_accuracy': accuracy,
+              'chunk_end_joint0': {
+                  'noise_draws': NOISE_DRAWS,
+                  'noise_share_of_variance': round(noise_share(ends), 3),
+                  'mean_per_pad': {pad: round(float(ends[labels == k].mean()), 3)
+                                   for k, pad in enumerate(PADS)}}}
+    if closed_loop:
+        report['closed_loop'] = _closed_loop(runner, tick, closed_loop_seed, closed_loop,
+                                             execute_ticks, stages, labels, kinematics,
+                                             progress)
+    return report
+
+
+def _stages(policy, observation: dict[str, Any], memory) -> tuple[dict, dict[str, np.ndarray]]:
+    """The tick's trace and, per stage, its features (N, F) as float64 numpy."""
+    import torch
+
+    with torch.no_grad():
+        trace = policy.trace(observation, memory)
     bounds = np.cumsum((0, *policy.group_sizes))             # action, hindsight, frame, chunk
     rows = trace['backbone']
     stages = {
@@ -172,22 +271,79 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int
         'backbone_action_rows': rows[:, bounds[0]:bounds[1]],
         'connector_action_features': trace['action_features'],
         'action_condition': trace['condition']}
-    accuracy = {name: (round(held_out_accuracy(x.flatten(1).numpy(), labels), 3)
-                       if x.numel() else None) for name, x in stages.items()}
-    # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
-    ends = np.array([[float(policy.decode_chunk(
-        trace['condition'][i:i + 1], states[i:i + 1, tick],
-        torch.Generator().manual_seed(d))[0, -1, 0]) for d in range(NOISE_DRAWS)]
-        for i in range(len(episodes))])
-    return {'checkpoint': str(checkpoint), 'tick': tick, 'time_s': round(tick / info.fps, 2),
-            'episodes': len(episodes), 'seeds': [seed, seed + len(episodes) - 1],
-            'chance': round(1 / len(PADS), 3),
-            # A blind stage's accuracy scatters about chance by this (binomial) much.
-            'chance_standard_error': round(math.sqrt(2 / 9 / len(episodes)), 3),
-            'ridge': RIDGE,
-            'pad_held_out_accuracy': accuracy,
-            'chunk_end_joint0': {
-                'noise_draws': NOISE_DRAWS,
-                'noise_share_of_variance': round(noise_share(ends), 3),
-                'mean_per_pad': {pad: round(float(ends[labels == k].mean()), 3)
-                                 for k, pad in enumerate(PADS)}}}
+    return trace, {name: x.flatten(1).double().cpu().numpy() for name, x in stages.items()}
+
+
+class _TickRecorder:
+    """A PolicyRunner that keeps what its tick ``tick`` was fed: the frames, the state and the
+    memory (a rolled-back tick does not count, as it does not for the runner)."""
+
+    def __init__(self, runner, tick: int) -> None:
+        self.runner = runner
+        self.tick = tick
+        self.fed: tuple | None = None
+
+    def __getattr__(self, name: str):
+        return getattr(self.runner, name)
+
+    def reset(self, *args, **kwargs) -> None:
+        self.fed = None
+        self.runner.reset(*args, **kwargs)
+
+    def infer(self, images, state=None, want_pop: bool = False):
+        if self.runner.step == self.tick:
+            self.fed = (images, state, self.runner.memory)
+        return self.runner.infer(images, state, want_pop)
+
+    def rollback(self) -> None:
+        self.runner.rollback()
+        if self.runner.step == self.tick:
+            self.fed = None
+
+
+def _closed_loop(runner, tick: int, seed: int, episodes: int, execute_ticks: int | None,
+                 teacher: dict[str, np.ndarray], teacher_labels: np.ndarray, kinematics,
+                 progress: bool) -> dict[str, Any]:
+    """The stages at ``tick`` of closed-loop episodes against the teacher-forced ones."""
+    import torch
+    from tqdm import tqdm
+
+    from remem_vla_ros.sim.evaluation import run_episode
+    from remem_vla_ros.sim.tasks import make_episode
+
+    recorder = _TickRecorder(runner, tick)
+    rows: list[dict[str, np.ndarray]] = []
+    labels, outcomes = [], []
+    for episode_seed in tqdm(range(seed, seed + episodes), desc='closed-loop episodes',
+                             disable=not progress):
+        outcome = run_episode('spatial', episode_seed, 'checkpoint', runner=recorder,
+                              kinematics=kinematics, execute_ticks=execute_ticks)
+        pad = make_episode('spatial', episode_seed).info['start_pad']
+        if recorder.fed is None:
+            raise ValueError(f'closed-loop episode {episode_seed} ended ({outcome.duration_s:.1f}'
+                             f' s) before tick {tick}')
+        images, state, memory = recorder.fed
+        views = np.stack([images[name] for name in runner.info.camera_names])
+        observation = {'images': torch.from_numpy(views)[None],
+                       'instructions': [runner.instruction]}
+        if state is not None:
+            observation['state'] = torch.as_tensor(state, dtype=torch.float32)[None]
+        rows.append(_stages(runner.policy, observation, memory)[1])
+        labels.append(PADS.index(pad))
+        outcomes.append({'seed': episode_seed, 'start_pad': pad, 'success': bool(outcome.success),
+                         'cause': str(outcome.cause)})
+    labels = np.array(labels)
+    stages = {}
+    for name, x in teacher.items():
+        if not x.size:
+            stages[name] = None
+            continue
+        closed = np.concatenate([r[name] for r in rows])
+        named = fit_read_out(x, teacher_labels, len(PADS))(closed)
+        stages[name] = {'accuracy': round(float((named == labels).mean()), 3),
+                        'drift': drift(x, teacher_labels, closed, labels, len(PADS))}
+    return {'episodes': outcomes, 'seeds': [seed, seed + episodes - 1],
+            'success': sum(o['success'] for o in outcomes),
+            'execute_ticks': execute_ticks, 'ddim_steps': runner.ddim_steps,
+            # The read-out fitted on every teacher-forced episode, applied to these.
+            'stages': stages}

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.experiments.readout_probe import held_out_accuracy, noise_share
+from remem_vla_ros.experiments.readout_probe import (drift, fit_read_out, held_out_accuracy,
+                                                   noise_share)
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -61,3 +62,55 @@ def test_the_noise_share_tells_a_noise_driven_chunk_from_an_episode_driven_one()
     assert abs(noise_share(by_noise) - 1.0) < 1e-12
     assert 0.3 < noise_share(by_episode + by_noise) < 0.7
     assert noise_share(np.zeros((3, 4))) == 0.0
+
+
+def test_drift_is_zero_for_the_teacher_forced_cloud_and_counts_a_shift_in_pad_distances():
+    rng = np.random.default_rng(0)
+    labels = np.repeat(np.arange(3), 20)
+    means = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    teacher = means[labels] + rng.normal(size=(60, 2)) * 0.05
+    same = drift(teacher, labels, teacher, labels)
+    assert same['closed_loop'] == same['teacher_forced'] < 0.1
+    assert same['shift'] == 0.0 and same['closed_loop_between'] == 1.0
+    centroids = [teacher[labels == k].mean(0) for k in range(3)]
+    between = np.mean([np.linalg.norm(centroids[i] - centroids[j]) for i, j in
+                       ((1, 0), (2, 0), (2, 1))])
+    moved = drift(teacher, labels, teacher + [3 * between, 0.0], labels)
+    assert abs(moved['shift'] - 3.0) < 1e-3 and abs(moved['closed_loop'] - 3.0) < 0.1
+    assert moved['closed_loop_between'] == 1.0          # moved together: still as far apart
+    one_pad = drift(teacher, labels, teacher[:5], labels[:5])
+    assert one_pad['closed_loop_between'] is None       # not every pad in the closed loop
+    # The read-out fitted on all of them names each one's pad.
+    assert (fit_read_out(teacher, labels, 3)(teacher) == labels).all()
+
+
+def test_at_the_first_tick_the_closed_loop_sees_what_the_teacher_forced_episodes_see(
+        tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--decision-tick', '0',
+                 '--per-pad', '2', '--closed-loop', '2', '--execute-ticks', '15',
+                 '--ddim-steps', '2', '--no-progress']) == 0
+    closed = json.loads(capsys.readouterr().out)['closed_loop']
+    assert [e['seed'] for e in closed['episodes']] == [100000, 100001]
+    assert closed['ddim_steps'] == 2 and closed['execute_ticks'] == 15
+    assert {e['start_pad'] for e in closed['episodes']} <= {'left', 'middle', 'right'}
+    # Tick 0 is the scene's first frame and the arm at home in both: the closed-loop
+    # episodes' features are their pad's teacher-forced ones (frames, resizing and state
+    # read the same way in both paths), so no drift and every image stage names the pad.
+    for stage in ('backbone_action_rows', 'connector_action_features', 'action_condition'):
+        assert closed['stages'][stage]['accuracy'] == 1.0, stage
+        assert closed['stages'][stage]['drift']['closed_loop'] < 1e-6, stage
+    # Before the first update every memory state is the same: nothing to tell pads apart.
+    assert closed['stages']['chunk_memory_state']['drift']['closed_loop'] is None
+
+
+def test_closed_loop_flags_are_checked(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--closed-loop', '3']) == 2
+    assert '--closed-loop needs --decision-tick' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', str(checkpoint), '--decision-tick', '0',
+                 '--per-pad', '2', '--closed-loop', '-1', '--no-progress']) == 1
+    assert 'closed_loop must be >= 0' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', str(checkpoint), '--decision-tick', '0',
+                 '--closed-loop', '1', '--execute-ticks', '0']) == 2
+    assert '--execute-ticks must be >= 1' in capsys.readouterr().err
