@@ -709,7 +709,8 @@ def build_parser() -> argparse.ArgumentParser:
                     'variant also in ros mode). Writes OUT/results.json, OUT/table.md and '
                     'OUT/ablation.png; rerunning with the same OUT resumes. Variants: '
                     + ', '.join(VARIANTS) + ' (dual-bX: the b sweep, evaluated on '
-                    'long_horizon only).')
+                    'long_horizon only when it is among the tasks; dual-memory-state: not the '
+                    'paper\'s, the connector also reads the memory states).')
     ablation.add_argument('--out', required=True, help='experiment directory')
     ablation.add_argument('--tasks', nargs='+', default=list(TASKS), choices=TASKS,
                           metavar='TASK', help='tasks (default: all six)')

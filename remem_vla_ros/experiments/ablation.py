@@ -36,6 +36,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     'chunk': {'memory.levels': 'chunk'},                   # chunk level only
     'dual-ema-anchor': {'memory.propagation': 'ema_anchor'},   # the other EMA reading
     'dual-no-pop': {'image_head.enabled': 'false'},        # no Past Observation Prediction
+    # Not the paper's: the connector also reads the fed memory states (model/config.py).
+    'dual-memory-state': {'connector.read_memory_state': 'true'},
     **{f'dual-b{b:g}': {'memory.frame_beta': b, 'memory.chunk_beta': b}
        for b in (0.0, 0.3, 0.7, 0.9, 1.0)},                # the b sweep (0.5 is 'dual')
 }

@@ -143,6 +143,12 @@ class ConnectorConfig:
     width: int = 64
     layers: int = 2
     heads: int = 4
+    # Also read the memory states fed this tick, Q_f(t) and Q_c(t), as tokens of their own.
+    # Not the paper's (its connector reads the backbone's rows only): in closed loop the chunk
+    # memory state still names the start pad where the backbone's rows at it, mixed with the
+    # policy's own frames, no longer do (`remem-vla probe --closed-loop`, BENCHMARKS.md
+    # twenty-first attempt). The states stay detached: the recurrence is unchanged.
+    read_memory_state: bool = False
 
     def __post_init__(self) -> None:
         _check(self.width % self.heads == 0,

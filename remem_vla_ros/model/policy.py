@@ -58,7 +58,10 @@ class ReMemVLA(nn.Module):
         self.memory = RecurrentMemory(config.memory)
         self.group_sizes = (q.num_action, q.num_hindsight, config.memory.num_frame,
                             config.memory.num_chunk)
-        self.connector = Connector(config.connector, D, self.group_sizes)
+        # With connector.read_memory_state the fed memory states follow as two more sets.
+        memory_states = (config.memory.num_frame, config.memory.num_chunk) \
+            if config.connector.read_memory_state else ()
+        self.connector = Connector(config.connector, D, self.group_sizes + memory_states)
         self.action_head = ActionHead(config.action_head, config.action_dim,
                                       config.connector.width,
                                       config.state_dim if config.state_conditions else None)
@@ -123,7 +126,14 @@ class ReMemVLA(nn.Module):
             raise ValueError(f'images must be (B, V={len(c.camera_names)}, H, W, 3) for cameras '
                              f'{c.camera_names}, got {tuple(images.shape)}')
         hidden, new_memory = self._backbone_step(images, instructions, memory)
-        return self.connector(hidden), new_memory
+        return self._connect(hidden, memory), new_memory
+
+    def _connect(self, hidden: torch.Tensor, memory: MemoryState) -> tuple[torch.Tensor, ...]:
+        """The connector on the backbone's rows (and, with connector.read_memory_state, the
+        memory states fed this tick): features per query set, action and hindsight first."""
+        if self.config.connector.read_memory_state:
+            hidden = torch.cat([hidden, *self.memory.queries(memory)], 1)
+        return self.connector(hidden)
 
     def _backbone_step(self, images: torch.Tensor, instructions: list[str],
                        memory: MemoryState) -> tuple[torch.Tensor, MemoryState]:
@@ -185,7 +195,7 @@ class ReMemVLA(nn.Module):
         last = (mask.long().cumsum(1) - 1).clamp(min=0)                             # (B, K)
         actions = torch.where(mask[..., None], actions,
                               actions.gather(1, last[..., None].expand_as(actions)))
-        (f_action, f_hindsight, _, _), new_memory = self._tick(images, batch['instructions'],
+        (f_action, f_hindsight, *_), new_memory = self._tick(images, batch['instructions'],
                                                                memory)
         cond = self.action_head.condition(f_action, self._state(batch, B))
         target = self._shift_joints(actions.float(), batch.get('state'), -1)
@@ -218,7 +228,7 @@ class ReMemVLA(nn.Module):
         :return: chunk (B, K, A), the memory for the next tick, extras.
         """
         images = observation['images']
-        (f_action, f_hindsight, _, _), new_memory = self._tick(
+        (f_action, f_hindsight, *_), new_memory = self._tick(
             images, observation['instructions'], memory)
         cond = self.action_head.condition(f_action, self._state(observation, images.shape[0]))
         chunk = self.decode_chunk(cond, observation.get('state'), generator, steps)
@@ -256,7 +266,7 @@ class ReMemVLA(nn.Module):
         and the action head's condition (B, M, W)."""
         hidden, _ = self._backbone_step(observation['images'], observation['instructions'],
                                         memory)
-        action_features = self.connector(hidden)[0]
+        action_features = self._connect(hidden, memory)[0]
         condition = self.action_head.condition(
             action_features, self._state(observation, hidden.shape[0]))
         return {'backbone': hidden, 'action_features': action_features, 'condition': condition}

@@ -108,3 +108,16 @@ def test_ddim_steps_beyond_the_heads_timesteps_are_refused_before_training(tmp_p
     assert '--ddim-steps must be in [1, 10] (the DDPM timesteps dual trains with), got 11' in \
         capsys.readouterr().err
     assert not (tmp_path / 'y/bags').exists()
+
+
+def test_every_variant_is_a_valid_training_override():
+    from remem_vla_ros.experiments.ablation import _variant_options, VARIANTS
+    from remem_vla_ros.training.config import load_train_config
+    for variant in VARIANTS:
+        config = load_train_config(None, ['dataset=d', 'out=o', *_variant_options(variant)])
+        model = config.policy_config()
+        assert model != load_train_config(None, ['dataset=d', 'out=o']).policy_config() \
+            or variant == 'dual', variant
+    memory_state = load_train_config(None, ['dataset=d', 'out=o', *_variant_options(
+        'dual-memory-state')]).policy_config()
+    assert memory_state.connector.read_memory_state is True

@@ -1,6 +1,8 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
 """The policy API's invariants: gradients, ticks, memory identical in training and inference."""
+import dataclasses
+
 import pytest
 import torch
 
@@ -284,3 +286,22 @@ def test_relative_frame_needs_the_state():
         small_config(**{'action_frame': 'relative'})
     with pytest.raises(ConfigError, match='action_frame must be one of'):
         small_config(**{'use_state': True, 'action_frame': 'delta'})
+
+
+@pytest.mark.parametrize('read', [False, True])
+def test_the_connector_reads_the_memory_states_only_when_asked(read):
+    """connector.read_memory_state: the fed memory states reach the action features beside
+    the backbone's rows (held fixed here), and nothing else changes: the memory they come
+    from advances as before, detached."""
+    policy = build(**{'connector.read_memory_state': read})
+    batch = fake_batch(policy.config)
+    _, memory = policy.compute_loss(batch, policy.initial_memory(3))       # t = 1: real states
+    hidden, _ = policy._backbone_step(batch['images'], batch['instructions'], memory)
+    moved = dataclasses.replace(memory, frame=memory.frame + 1.0)
+    same = torch.equal(policy._connect(hidden, memory)[0], policy._connect(hidden, moved)[0])
+    assert same != read
+    losses, after = policy.compute_loss(batch, memory)
+    losses['loss'].backward()
+    assert not after.frame.requires_grad and not after.chunk.requires_grad
+    assert all(p.grad is not None for p in policy.connector.parameters())
+    assert policy.connector.group_embed.shape[0] == (6 if read else 4)
