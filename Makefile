@@ -12,11 +12,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Random(os.getpid()).randint(1, 100))')
 export PYTHONUNBUFFERED := 1
 
-# The memory ablation as last run for BENCHMARKS.md ("twentieth attempt": the spatial task, the
-# committed checkpoint's recipe and frozen backbone, the memory levels against each other;
-# about 40 min a variant on 2 CPU cores). The checkpoint's recipe and how its backbone was
-# pretrained: checkpoints/tiny-memory-dual/RECIPE.md.
-ABLATION_ARGS ?= --tasks spatial --variants dual none chunk frame --demos 40 --steps 16000 \
+# The memory ablation as last run for BENCHMARKS.md ("twentieth" and "twenty-first attempt": the
+# spatial task, the committed checkpoint's recipe and frozen backbone, the memory levels against
+# each other, POP off and b = 0.3; about 40-55 min a variant on 2 CPU cores). The checkpoint's
+# recipe and how its backbone was pretrained: checkpoints/tiny-memory-dual/RECIPE.md.
+ABLATION_ARGS ?= --tasks spatial --variants dual none chunk frame dual-no-pop dual-b0.3 \
+	--demos 40 --steps 16000 \
 	--eval-episodes 60 --ros-episodes 0 --execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 \
 	--image-format png --backbone-steps 0 \
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-dual \
