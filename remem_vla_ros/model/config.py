@@ -147,7 +147,8 @@ class ConnectorConfig:
     # Not the paper's (its connector reads the backbone's rows only): in closed loop the chunk
     # memory state still names the start pad where the backbone's rows at it, mixed with the
     # policy's own frames, no longer do (`remem-vla probe --closed-loop`, BENCHMARKS.md
-    # twenty-first attempt). The states stay detached: the recurrence is unchanged.
+    # twenty-first attempt). It did not lift the closed loop there (29 of 60 against 28). The
+    # states stay detached: the recurrence is unchanged.
     read_memory_state: bool = False
 
     def __post_init__(self) -> None:

@@ -196,7 +196,7 @@ class ReMemVLA(nn.Module):
         actions = torch.where(mask[..., None], actions,
                               actions.gather(1, last[..., None].expand_as(actions)))
         (f_action, f_hindsight, *_), new_memory = self._tick(images, batch['instructions'],
-                                                               memory)
+                                                             memory)
         cond = self.action_head.condition(f_action, self._state(batch, B))
         target = self._shift_joints(actions.float(), batch.get('state'), -1)
         action_loss = self.action_head.loss(
