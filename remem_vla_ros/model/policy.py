@@ -125,26 +125,28 @@ class ReMemVLA(nn.Module):
         if images.ndim != 5 or images.shape[1] != len(c.camera_names):
             raise ValueError(f'images must be (B, V={len(c.camera_names)}, H, W, 3) for cameras '
                              f'{c.camera_names}, got {tuple(images.shape)}')
-        hidden, new_memory = self._backbone_step(images, instructions, memory)
-        return self._connect(hidden, memory), new_memory
+        hidden, fed, new_memory = self._backbone_step(images, instructions, memory)
+        return self._connect(hidden, fed), new_memory
 
-    def _connect(self, hidden: torch.Tensor, memory: MemoryState) -> tuple[torch.Tensor, ...]:
+    def _connect(self, hidden: torch.Tensor, fed: tuple[torch.Tensor, torch.Tensor]
+                 ) -> tuple[torch.Tensor, ...]:
         """The connector on the backbone's rows (and, with connector.read_memory_state, the
-        memory states fed this tick): features per query set, action and hindsight first."""
+        memory queries ``fed`` this tick): features per query set, action and hindsight first."""
         if self.config.connector.read_memory_state:
-            hidden = torch.cat([hidden, *self.memory.queries(memory)], 1)
+            hidden = torch.cat([hidden, *fed], 1)
         return self.connector(hidden)
 
-    def _backbone_step(self, images: torch.Tensor, instructions: list[str],
-                       memory: MemoryState) -> tuple[torch.Tensor, MemoryState]:
-        """The backbone's rows at every query position (B, N, D), and the memory after them."""
+    def _backbone_step(self, images: torch.Tensor, instructions: list[str], memory: MemoryState
+                       ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor], MemoryState]:
+        """The backbone's rows at every query position (B, N, D), the memory queries fed to it
+        (frame, chunk) and the memory after them."""
         if memory.batch_size != images.shape[0]:
             raise ValueError(f'memory holds {memory.batch_size} samples, the batch has '
                              f'{images.shape[0]}')
         fed, queries = self._queries(memory)
         hidden = self.backbone(resize(images, self.config.image_size), instructions, queries)
         _, _, out_frame, out_chunk = hidden.split(self.group_sizes, dim=1)
-        return hidden, self.memory.advance(memory, fed, (out_frame, out_chunk))
+        return hidden, fed, self.memory.advance(memory, fed, (out_frame, out_chunk))
 
     @torch.no_grad()
     def advance_memory(self, images: torch.Tensor, instructions: list[str],
@@ -152,7 +154,7 @@ class ReMemVLA(nn.Module):
         """The memory after one tick on these frames, as compute_loss and sample_actions
         advance it, without the connector and heads: a walk that only carries memory forward
         (replayed slot streaming, training/replay.py)."""
-        return self._backbone_step(images, instructions, memory)[1]
+        return self._backbone_step(images, instructions, memory)[2]
 
     def _state(self, data: dict[str, Any], B: int) -> torch.Tensor | None:
         """The normalised state for the action head's condition (None if it takes none);
@@ -264,9 +266,9 @@ class ReMemVLA(nn.Module):
         """One tick's intermediate tensors, for probes (experiments/pad_probe.py): the backbone's
         outputs at every query position (B, N, D), the connector's action features (B, N_a, W)
         and the action head's condition (B, M, W)."""
-        hidden, _ = self._backbone_step(observation['images'], observation['instructions'],
-                                        memory)
-        action_features = self._connect(hidden, memory)[0]
+        hidden, fed, _ = self._backbone_step(observation['images'], observation['instructions'],
+                                             memory)
+        action_features = self._connect(hidden, fed)[0]
         condition = self.action_head.condition(
             action_features, self._state(observation, hidden.shape[0]))
         return {'backbone': hidden, 'action_features': action_features, 'condition': condition}

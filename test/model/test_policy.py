@@ -296,9 +296,9 @@ def test_the_connector_reads_the_memory_states_only_when_asked(read):
     policy = build(**{'connector.read_memory_state': read})
     batch = fake_batch(policy.config)
     _, memory = policy.compute_loss(batch, policy.initial_memory(3))       # t = 1: real states
-    hidden, _ = policy._backbone_step(batch['images'], batch['instructions'], memory)
-    moved = dataclasses.replace(memory, frame=memory.frame + 1.0)
-    same = torch.equal(policy._connect(hidden, memory)[0], policy._connect(hidden, moved)[0])
+    hidden, fed, _ = policy._backbone_step(batch['images'], batch['instructions'], memory)
+    moved = policy.memory.queries(dataclasses.replace(memory, frame=memory.frame + 1.0))
+    same = torch.equal(policy._connect(hidden, fed)[0], policy._connect(hidden, moved)[0])
     assert same != read
     losses, after = policy.compute_loss(batch, memory)
     losses['loss'].backward()
