@@ -305,7 +305,6 @@ def _closed_loop(runner, tick: int, seed: int, episodes: int, execute_ticks: int
                  teacher: dict[str, np.ndarray], teacher_labels: np.ndarray, kinematics,
                  progress: bool) -> dict[str, Any]:
     """The stages at ``tick`` of closed-loop episodes against the teacher-forced ones."""
-    import torch
     from tqdm import tqdm
 
     from remem_vla_ros.sim.evaluation import run_episode
@@ -323,12 +322,7 @@ def _closed_loop(runner, tick: int, seed: int, episodes: int, execute_ticks: int
             raise ValueError(f'closed-loop episode {episode_seed} ended ({outcome.duration_s:.1f}'
                              f' s) before tick {tick}')
         images, state, memory = recorder.fed
-        views = np.stack([images[name] for name in runner.info.camera_names])
-        observation = {'images': torch.from_numpy(views)[None],
-                       'instructions': [runner.instruction]}
-        if state is not None:
-            observation['state'] = torch.as_tensor(state, dtype=torch.float32)[None]
-        rows.append(_stages(runner.policy, observation, memory)[1])
+        rows.append(_stages(runner.policy, runner.observation(images, state), memory)[1])
         labels.append(PADS.index(pad))
         outcomes.append({'seed': episode_seed, 'start_pad': pad, 'success': bool(outcome.success),
                          'cause': str(outcome.cause)})

@@ -15,6 +15,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -95,16 +96,22 @@ class PolicyRunner:
         self._previous = self.memory
         self.generator.manual_seed(self.seed if noise_seed is None else noise_seed)
 
-    def infer(self, images: dict[str, np.ndarray], state: np.ndarray | None = None,
-              want_pop: bool = False) -> Inference:
-        """One tick. :param images: camera name -> (H, W, 3) uint8 RGB, the checkpoint's
-        cameras (any extra ones are ignored)."""
+    def observation(self, images: dict[str, np.ndarray], state: np.ndarray | None = None
+                    ) -> dict[str, Any]:
+        """The policy's batch of one for these frames and state, as ``infer`` feeds it."""
         views = np.stack([images[name] for name in self.info.camera_names])     # (V, H, W, 3)
         observation = {'images': torch.from_numpy(views)[None].to(self.device),
                        'instructions': [self.instruction]}
         if self.policy.config.use_state:
             observation['state'] = torch.as_tensor(state, dtype=torch.float32,
                                                    device=self.device)[None]
+        return observation
+
+    def infer(self, images: dict[str, np.ndarray], state: np.ndarray | None = None,
+              want_pop: bool = False) -> Inference:
+        """One tick. :param images: camera name -> (H, W, 3) uint8 RGB, the checkpoint's
+        cameras (any extra ones are ignored)."""
+        observation = self.observation(images, state)
         start = time.perf_counter()
         chunk, memory, extras = self.policy.sample_actions(
             observation, self.memory, self.generator, return_pop=want_pop,
