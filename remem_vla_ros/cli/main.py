@@ -393,18 +393,22 @@ def _probe(args: argparse.Namespace) -> int:
         print('remem-vla probe: --closed-loop needs --decision-tick T (the tick it compares)',
               file=sys.stderr)
         return 2
+    if args.decision_tick is None and args.task != 'spatial':
+        print(f'remem-vla probe: the first-frame probe is the spatial task\'s; give '
+              f'--decision-tick T for the read-out probe on {args.task}', file=sys.stderr)
+        return 2
     if not _execute_ticks_valid(args, 'probe') or not _ddim_steps_valid(args, 'probe'):
         return 2
     try:
         if args.decision_tick is None:
             report = probe(args.checkpoint, args.seed, args.draws)
         else:
-            report = readout_probe(args.checkpoint, args.decision_tick, args.per_pad,
+            report = readout_probe(args.checkpoint, args.decision_tick, args.per_answer,
                                    args.seed, progress=not args.no_progress,
                                    closed_loop=args.closed_loop,
                                    closed_loop_seed=args.closed_loop_seed,
                                    execute_ticks=args.execute_ticks,
-                                   ddim_steps=args.ddim_steps or 0)
+                                   ddim_steps=args.ddim_steps or 0, task=args.task)
     except (CheckpointError, ValueError) as error:
         print(f'remem-vla probe: {error}', file=sys.stderr)
         return 1
@@ -784,24 +788,29 @@ def build_parser() -> argparse.ArgumentParser:
                     'first chunk per pad (mean and spread over noise draws) beside the expert\'s. '
                     'between_pad_range_ratio 1 = the chunks separate the pads as the expert '
                     'does; 0 = the policy ignores where the block is. With --decision-tick T: '
-                    'feed the policy perturbed expert episodes (--per-pad of each start pad), '
-                    'teacher-forced, and print per stage (memory state, backbone rows, '
-                    'connector, action condition) how often a linear read-out fitted on the '
-                    'other episodes names the start pad at tick T (chance 1/3): where the '
-                    'accuracy drops, the pad is lost. T = 135 is the return\'s decision (the '
-                    'arm rests at the centre before it turns to the pad). With --closed-loop N '
-                    'too: run N closed-loop episodes of the checkpoint (fast mode) and print, '
-                    'per stage at tick T of the policy\'s own history, how often the read-out '
-                    'fitted on the teacher-forced episodes names its pad, and how far its '
-                    'features lie from its pad\'s teacher-forced ones (drift, in distances '
-                    'between pads).')
+                    'feed the policy perturbed expert episodes of --task (--per-answer of each '
+                    'answer), teacher-forced, and print per label and stage (memory state, '
+                    'backbone rows, connector, action condition) how often a linear read-out '
+                    'fitted on the other episodes names the label at tick T (chance 1/3): '
+                    'where the accuracy drops, the label is lost. Spatial: the label is the '
+                    'start pad, and T = 135 is the return\'s decision (the arm rests at the '
+                    'centre before it turns to the pad). Visual: the cue colour and the slot of '
+                    'the block of that colour, and T = 50 is the touch\'s decision (the arm '
+                    'rests at READY, the light is dark). With --closed-loop N too: run N '
+                    'closed-loop episodes of the checkpoint (fast mode) and print, per label '
+                    'and stage at tick T of the policy\'s own history, how often the read-out '
+                    'fitted on the teacher-forced episodes names its label, and how far its '
+                    'features lie from its label\'s teacher-forced ones (drift, in distances '
+                    'between the labels\' centroids).')
     probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
     probe.add_argument('--decision-tick', type=int, metavar='T',
                        help='the read-out probe at policy tick T (10 Hz) instead')
-    probe.add_argument('--per-pad', type=int, default=20,
-                       help='read-out probe: episodes per start pad (20)')
+    probe.add_argument('--task', choices=('spatial', 'visual'), default='spatial',
+                       help='read-out probe: the task (spatial)')
+    probe.add_argument('--per-answer', '--per-pad', type=int, default=20, dest='per_answer',
+                       help='read-out probe: episodes per answer, e.g. per start pad (20)')
     probe.add_argument('--closed-loop', type=int, default=0, metavar='N',
                        help='read-out probe: also N closed-loop episodes (default 0)')
     probe.add_argument('--closed-loop-seed', type=int, default=100_000, metavar='S',

@@ -1,44 +1,92 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""``remem-vla probe --decision-tick T``: is the start pad still there where the policy needs it?
+"""``remem-vla probe --decision-tick T``: is what memory holds still there where it is needed?
 
-The spatial task's return is the one decision only memory can make: the block stands at the
-centre, the arm rests, and the pad it came from is seen no more. This feeds a checkpoint
-perturbed expert episodes, teacher-forced (the policy's chunks are not executed; its memory
-advances on the expert's frames and state, as in training), an equal number per start pad. At
-tick T it asks, per stage of the model, whether a linear read-out names the start pad:
+Each probed task has one decision only memory can make. Spatial: the return, when the block
+stands at the centre, the arm rests, and the pad it came from is seen no more (``start_pad``,
+tick 135). Visual: the touch, when the arm rests at READY and the cue light is dark (``cue``,
+tick 50); the block to touch is the cue's colour in the slots' order, which the frame still
+shows, so the probe also reads the cued block's ``slot``: what the chunk must combine from
+memory and the frame. This feeds a checkpoint perturbed expert episodes, teacher-forced (the
+policy's chunks are not executed; its memory advances on the expert's frames and state, as in
+training), an equal number per answer. At tick T it asks, per label and stage of the model,
+whether a linear read-out names the label:
 
     chunk / frame memory state -> backbone rows at the chunk-memory, frame-memory and action
     queries (the connector's input) -> connector action features -> the action head's condition
 
 Decodable means ridge regression on the stage's features, fitted on the other episodes, names
-the pad of an episode held out (``held_out_accuracy``). Chance is 1/3. Where the accuracy drops
-from one stage to the next, the pad is lost there. The perturbations (sim/perturbation.py, as
-in the perturbed demos) make episodes of one pad differ, so a stage has to separate pads by
-more than the episode-to-episode variation.
+the label of an episode held out (``held_out_accuracy``). Chance is 1/3. Where the accuracy
+drops from one stage to the next, the label is lost there. The perturbations
+(sim/perturbation.py, as in the perturbed demos) make episodes of one answer differ, so a stage
+has to separate answers by more than the episode-to-episode variation.
 
-Last, the chunk itself: joint 0 at its end, per episode, for the same few noise seeds in every
-episode, and the share of its variance that is within episodes (``noise_share``). Near 1, the
-head picks its mode by the noise and ignores the episode.
+Last, the chunk itself: joint 0 (the base, which turns the arm to a pad or slot) at its end,
+per episode, for the same few noise seeds in every episode, and the share of its variance that
+is within episodes (``noise_share``). Near 1, the head picks its mode by the noise and ignores
+the episode.
 
 With ``closed_loop`` > 0 it also runs that many closed-loop episodes of the checkpoint (fast
 mode, the evaluation's seeds) and takes the same stages at tick T of the policy's own history.
-Per stage: how often the read-out fitted on all the teacher-forced episodes names the pad of a
-closed-loop one, and how far the closed-loop features lie from their pad's teacher-forced
-centroid (``drift``, in units of the distance between pad centroids). A policy trained on the
-demos' histories meets its own in closed loop; where its features leave the demos' cloud, what
-the head learned there does not apply.
+Per label and stage: how often the read-out fitted on all the teacher-forced episodes names
+the label of a closed-loop one, and how far the closed-loop features lie from the
+teacher-forced centroid of their label (``drift``, in units of the distance between the
+centroids). A policy trained on the demos' histories meets its own in closed loop; where its
+features leave the demos' cloud, what the head learned there does not apply.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
+from remem_vla_ros.sim.tasks.common import COLORS
+
 PADS = ('left', 'middle', 'right')
+SLOTS = ('left', 'middle', 'right')            # the visual task's slots, SLOT_XY's order
 RIDGE = 10.0          # the ridge penalty on standardised features (a few features per episode)
 NOISE_DRAWS = 4       # DDIM noise seeds per episode for the chunk at the decision tick
+
+
+@dataclass(frozen=True)
+class ProbedTask:
+    """A task the probe reads: its labels (three values each) and how to pick its episodes.
+
+    ``labels[0]`` is the answer memory carries; the last label is what the decision's chunk
+    goes to (the same one for spatial), the one ``chunk_end_joint0`` is averaged by."""
+    task: str
+    labels: tuple[str, ...]
+    values: tuple[tuple[str, ...], ...]      # per label, its values (the read-out's classes)
+
+    def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
+        """The ``index``-th probe episode: its seed and the task options it is forced to, in
+        turns over the values of every label (so every class of every label is as frequent)."""
+        k = index % 3
+        if self.task == 'spatial':
+            return seed + index, {'start_pad': PADS[k]}
+        # visual: the cue takes turns, and the cue's slot turns with the round, so both
+        # labels are balanced; of the two orders that put the cue there, the round picks one.
+        cue, rounds = tuple(COLORS)[k], index // 3
+        slot = (rounds + k) % 3
+        others = [c for c in COLORS if c != cue]
+        if (rounds // 3) % 2:
+            others.reverse()
+        order = others[:slot] + [cue] + others[slot:]
+        return seed + index, {'cue': cue, 'order': ','.join(order)}
+
+    def label_values(self, info: dict[str, Any]) -> dict[str, str]:
+        """The episode's value of every label."""
+        if self.task == 'spatial':
+            return {'start_pad': info['start_pad']}
+        return {'cue': info['cue'], 'slot': SLOTS[info['order'].split(',').index(info['cue'])]}
+
+
+PROBED = {
+    'spatial': ProbedTask('spatial', ('start_pad',), (PADS,)),            # decision: tick 135
+    'visual': ProbedTask('visual', ('cue', 'slot'), (tuple(COLORS), SLOTS)),    # tick 50
+}
 
 
 def held_out_accuracy(features: np.ndarray, labels: np.ndarray, ridge: float = RIDGE
@@ -139,8 +187,9 @@ def noise_share(ends: np.ndarray) -> float:
     return float(ends.var(axis=1).mean() / total) if total > 0 else 0.0
 
 
-def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, image_size: int,
-                    camera_names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, str]:
+def _teacher_frames(task: str, seed: int, options: dict[str, str], ticks: int, perturbation,
+                    kinematics, image_size: int, camera_names: tuple[str, ...]
+                    ) -> tuple[np.ndarray, np.ndarray, str]:
     """The first ``ticks`` + 1 policy ticks (10 Hz) of one perturbed expert episode: images
     (T, V, S, S, 3) at the policy's size, states (T, 7) as bag2dataset writes them."""
     import torch
@@ -163,8 +212,8 @@ def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, i
                 images.append(resize(views[None], image_size)[0].numpy())
                 states.append(np.append(state.positions[:6], closed))
 
-        outcome = run_episode('spatial', seed, 'expert', {'start_pad': pad},
-                              kinematics=kinematics, observer=observer,
+        outcome = run_episode(task, seed, 'expert', options, kinematics=kinematics,
+                              observer=observer,
                               perturbations=Perturbations(perturbation, np.random.default_rng(
                                   [seed, attempt, 2])))
         return images, states, outcome
@@ -180,18 +229,20 @@ def _teacher_frames(seed: int, pad: str, ticks: int, perturbation, kinematics, i
     if len(states) <= ticks:
         raise ValueError(f'decision tick {ticks} is past the episode ({len(states)} ticks, '
                          f'{outcome.duration_s:.1f} s)')
-    instruction = make_episode('spatial', seed, start_pad=pad).instruction
+    instruction = make_episode(task, seed, **options).instruction
     return np.stack(images), np.stack(states).astype(np.float32), instruction
 
 
-def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int = 100_000,
+def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: int = 100_000,
                   progress: bool = True, closed_loop: int = 0,
                   closed_loop_seed: int = 100_000, execute_ticks: int | None = None,
-                  ddim_steps: int = 0) -> dict[str, Any]:
-    """Per stage, the held-out accuracy of naming the start pad at ``tick``; with
+                  ddim_steps: int = 0, task: str = 'spatial') -> dict[str, Any]:
+    """Per label and stage, the held-out accuracy of naming the label at ``tick``; with
     ``closed_loop`` > 0, the same stages in that many closed-loop episodes (seeds from
     ``closed_loop_seed``; ``execute_ticks`` and ``ddim_steps`` as ``remem-vla eval`` takes them,
-    0 DDIM steps: the checkpoint's) against the teacher-forced ones."""
+    0 DDIM steps: the checkpoint's) against the teacher-forced ones.
+
+    :param task: one of ``PROBED``; ``per_answer`` episodes of each answer."""
     import torch
     from tqdm import tqdm
 
@@ -199,9 +250,12 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int
     from remem_vla_ros.sim.perturbation import Perturbation
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
-    if tick < 0 or per_pad < 2:
-        raise ValueError(f'need tick >= 0 and at least 2 episodes per pad, got tick {tick}, '
-                         f'{per_pad} per pad')
+    if task not in PROBED:
+        raise ValueError(f'the read-out probe knows the tasks {", ".join(PROBED)}, not {task!r}')
+    probed = PROBED[task]
+    if tick < 0 or per_answer < 2:
+        raise ValueError(f'need tick >= 0 and at least 2 episodes per answer, got tick {tick}, '
+                         f'{per_answer} per answer')
     if closed_loop < 0:
         raise ValueError(f'closed_loop must be >= 0 episodes, got {closed_loop}')
     runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps)
@@ -209,19 +263,19 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int
     config = policy.config
     kinematics = UR5Kinematics()
     # Every episode has its own seed, so its own perturbations: episodes of one fold (one
-    # per pad) sharing their draws would let the read-out compare pads at equal perturbation.
-    episodes = [(seed + len(PADS) * i + k, pad) for i in range(per_pad)
-                for k, pad in enumerate(PADS)]
+    # per answer) sharing their draws would let the read-out compare answers at equal
+    # perturbation.
+    episodes = [probed.episode(i, seed) for i in range(3 * per_answer)]
     images, states, instructions = [], [], []
-    for episode_seed, pad in tqdm(episodes, desc='expert episodes', disable=not progress):
-        i, s, text = _teacher_frames(episode_seed, pad, tick, Perturbation(), kinematics,
-                                     config.image_size, config.camera_names)
+    for episode_seed, options in tqdm(episodes, desc='expert episodes', disable=not progress):
+        i, s, text = _teacher_frames(task, episode_seed, options, tick, Perturbation(),
+                                     kinematics, config.image_size, config.camera_names)
         images.append(i)
         states.append(s)
         instructions.append(text)
     images = torch.from_numpy(np.stack(images))             # (N, T, V, S, S, 3)
     states = torch.from_numpy(np.stack(states))             # (N, T, 7)
-    labels = np.array([PADS.index(pad) for _, pad in episodes])
+    labels = _labels(task, [_episode_info(task, s, o) for s, o in episodes])
     memory = policy.initial_memory(len(episodes))
     for t in tqdm(range(tick), desc='teacher-forced ticks', disable=not progress):
         observation = {'images': images[:, t], 'instructions': instructions,
@@ -230,30 +284,48 @@ def readout_probe(checkpoint: str, tick: int = 135, per_pad: int = 20, seed: int
     observation = {'images': images[:, tick], 'instructions': instructions,
                    'state': states[:, tick]}
     trace, stages = _stages(policy, observation, memory)
-    accuracy = {name: (round(held_out_accuracy(x, labels), 3) if x.size else None)
-                for name, x in stages.items()}
+    accuracy = {label: {name: (round(held_out_accuracy(x, classes), 3) if x.size else None)
+                        for name, x in stages.items()}
+                for label, classes in labels.items()}
     # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
     ends = np.array([[float(policy.decode_chunk(
         trace['condition'][i:i + 1], states[i:i + 1, tick],
         torch.Generator().manual_seed(d))[0, -1, 0]) for d in range(NOISE_DRAWS)]
         for i in range(len(episodes))])
-    report = {'checkpoint': str(checkpoint), 'tick': tick, 'time_s': round(tick / info.fps, 2),
+    target = probed.labels[-1]
+    report = {'checkpoint': str(checkpoint), 'task': task, 'tick': tick,
+              'time_s': round(tick / info.fps, 2),
               'episodes': len(episodes), 'seeds': [seed, seed + len(episodes) - 1],
-              'chance': round(1 / len(PADS), 3),
+              'chance': round(1 / 3, 3),
               # A blind stage's accuracy scatters about chance by this (binomial) much.
               'chance_standard_error': round(math.sqrt(2 / 9 / len(episodes)), 3),
               'ridge': RIDGE,
-              'pad_held_out_accuracy': accuracy,
+              'held_out_accuracy': accuracy,
               'chunk_end_joint0': {
                   'noise_draws': NOISE_DRAWS,
                   'noise_share_of_variance': round(noise_share(ends), 3),
-                  'mean_per_pad': {pad: round(float(ends[labels == k].mean()), 3)
-                                   for k, pad in enumerate(PADS)}}}
+                  'by': target,
+                  'mean_per_value': {value: round(float(ends[labels[target] == k].mean()), 3)
+                                     for k, value in enumerate(probed.values[-1])}}}
     if closed_loop:
-        report['closed_loop'] = _closed_loop(runner, tick, closed_loop_seed, closed_loop,
+        report['closed_loop'] = _closed_loop(runner, task, tick, closed_loop_seed, closed_loop,
                                              execute_ticks, stages, labels, kinematics,
                                              progress)
     return report
+
+
+def _episode_info(task: str, seed: int, options: dict[str, str]) -> dict[str, Any]:
+    """The episode's info (its options and what the seed drew), as the task builds it."""
+    from remem_vla_ros.sim.tasks import make_episode
+    return make_episode(task, seed, **options).info
+
+
+def _labels(task: str, infos: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Per label, the episodes' class indices (N,)."""
+    probed = PROBED[task]
+    values = [probed.label_values(info) for info in infos]
+    return {label: np.array([choices.index(v[label]) for v in values])
+            for label, choices in zip(probed.labels, probed.values)}
 
 
 def _stages(policy, observation: dict[str, Any], memory) -> tuple[dict, dict[str, np.ndarray]]:
@@ -301,43 +373,46 @@ class _TickRecorder:
             self.fed = None
 
 
-def _closed_loop(runner, tick: int, seed: int, episodes: int, execute_ticks: int | None,
-                 teacher: dict[str, np.ndarray], teacher_labels: np.ndarray, kinematics,
-                 progress: bool) -> dict[str, Any]:
+def _closed_loop(runner, task: str, tick: int, seed: int, episodes: int,
+                 execute_ticks: int | None, teacher: dict[str, np.ndarray],
+                 teacher_labels: dict[str, np.ndarray], kinematics, progress: bool
+                 ) -> dict[str, Any]:
     """The stages at ``tick`` of closed-loop episodes against the teacher-forced ones."""
     from tqdm import tqdm
 
     from remem_vla_ros.sim.evaluation import run_episode
-    from remem_vla_ros.sim.tasks import make_episode
 
     recorder = _TickRecorder(runner, tick)
     rows: list[dict[str, np.ndarray]] = []
-    labels, outcomes = [], []
+    infos, outcomes = [], []
     for episode_seed in tqdm(range(seed, seed + episodes), desc='closed-loop episodes',
                              disable=not progress):
-        outcome = run_episode('spatial', episode_seed, 'checkpoint', runner=recorder,
+        outcome = run_episode(task, episode_seed, 'checkpoint', runner=recorder,
                               kinematics=kinematics, execute_ticks=execute_ticks)
-        pad = make_episode('spatial', episode_seed).info['start_pad']
         if recorder.fed is None:
             raise ValueError(f'closed-loop episode {episode_seed} ended ({outcome.duration_s:.1f}'
                              f' s) before tick {tick}')
         images, state, memory = recorder.fed
         rows.append(_stages(runner.policy, runner.observation(images, state), memory)[1])
-        labels.append(PADS.index(pad))
-        outcomes.append({'seed': episode_seed, 'start_pad': pad, 'success': bool(outcome.success),
-                         'cause': str(outcome.cause)})
-    labels = np.array(labels)
+        infos.append(_episode_info(task, episode_seed, {}))
+        outcomes.append({'seed': episode_seed,
+                         **PROBED[task].label_values(infos[-1]),
+                         'success': bool(outcome.success), 'cause': str(outcome.cause)})
+    labels = _labels(task, infos)
     stages = {}
     for name, x in teacher.items():
         if not x.size:
             stages[name] = None
             continue
         closed = np.concatenate([r[name] for r in rows])
-        named = fit_read_out(x, teacher_labels, len(PADS))(closed)
-        stages[name] = {'accuracy': round(float((named == labels).mean()), 3),
-                        'drift': drift(x, teacher_labels, closed, labels, len(PADS))}
+        stages[name] = {}
+        for label, classes in teacher_labels.items():
+            named = fit_read_out(x, classes, 3)(closed)
+            stages[name][label] = {
+                'accuracy': round(float((named == labels[label]).mean()), 3),
+                'drift': drift(x, classes, closed, labels[label], 3)}
     return {'episodes': outcomes, 'seeds': [seed, seed + episodes - 1],
             'success': sum(o['success'] for o in outcomes),
             'execute_ticks': execute_ticks, 'ddim_steps': runner.ddim_steps,
-            # The read-out fitted on every teacher-forced episode, applied to these.
+            # Per label, the read-out fitted on every teacher-forced episode, applied to these.
             'stages': stages}

@@ -1,14 +1,15 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""remem-vla probe --decision-tick: per stage, can a linear read-out name the start pad?"""
+"""remem-vla probe --decision-tick: per stage, can a linear read-out name what memory holds?"""
 import json
 
 import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.experiments.readout_probe import (drift, fit_read_out, held_out_accuracy,
-                                                   noise_share)
+from remem_vla_ros.experiments.readout_probe import (_episode_info, _labels, drift,
+                                                   fit_read_out, held_out_accuracy, noise_share,
+                                                   PROBED)
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -32,7 +33,8 @@ def test_at_the_first_tick_only_what_sees_the_image_names_the_pad(tmp_path, caps
                  '--per-pad', '2', '--no-progress']) == 0
     report = json.loads(capsys.readouterr().out)
     assert report['episodes'] == 6 and report['chance'] == 0.333
-    accuracy = report['pad_held_out_accuracy']
+    assert report['task'] == 'spatial'
+    accuracy = report['held_out_accuracy']['start_pad']
     # Before the first update both memory states are the same for every episode...
     assert accuracy['frame_memory_state'] == accuracy['chunk_memory_state'] == 0.333
     # ...while the first frames of one pad are identical (no perturbation yet) and differ
@@ -41,7 +43,8 @@ def test_at_the_first_tick_only_what_sees_the_image_names_the_pad(tmp_path, caps
         assert accuracy[stage] == 1.0, stage
     chunk = report['chunk_end_joint0']
     assert chunk['noise_draws'] == 4 and 0.0 <= chunk['noise_share_of_variance'] <= 1.0
-    assert set(chunk['mean_per_pad']) == {'left', 'middle', 'right'}
+    assert chunk['by'] == 'start_pad'
+    assert set(chunk['mean_per_value']) == {'left', 'middle', 'right'}
 
 
 def test_a_tick_past_the_episode_is_a_clear_error(tmp_path, capsys):
@@ -51,7 +54,7 @@ def test_a_tick_past_the_episode_is_a_clear_error(tmp_path, capsys):
     assert 'is past the episode' in capsys.readouterr().err
     assert main(['probe', '--checkpoint', str(checkpoint), '--decision-tick', '5',
                  '--per-pad', '1', '--no-progress']) == 1
-    assert 'at least 2 episodes per pad' in capsys.readouterr().err
+    assert 'at least 2 episodes per answer' in capsys.readouterr().err
 
 
 def test_the_noise_share_tells_a_noise_driven_chunk_from_an_episode_driven_one():
@@ -98,10 +101,10 @@ def test_at_the_first_tick_the_closed_loop_sees_what_the_teacher_forced_episodes
     # episodes' features are their pad's teacher-forced ones (frames, resizing and state
     # read the same way in both paths), so no drift and every image stage names the pad.
     for stage in ('backbone_action_rows', 'connector_action_features', 'action_condition'):
-        assert closed['stages'][stage]['accuracy'] == 1.0, stage
-        assert closed['stages'][stage]['drift']['closed_loop'] < 1e-6, stage
+        assert closed['stages'][stage]['start_pad']['accuracy'] == 1.0, stage
+        assert closed['stages'][stage]['start_pad']['drift']['closed_loop'] < 1e-6, stage
     # Before the first update every memory state is the same: nothing to tell pads apart.
-    assert closed['stages']['chunk_memory_state']['drift']['closed_loop'] is None
+    assert closed['stages']['chunk_memory_state']['start_pad']['drift']['closed_loop'] is None
 
 
 def test_closed_loop_flags_are_checked(tmp_path, capsys):
@@ -114,3 +117,38 @@ def test_closed_loop_flags_are_checked(tmp_path, capsys):
     assert main(['probe', '--checkpoint', str(checkpoint), '--decision-tick', '0',
                  '--closed-loop', '1', '--execute-ticks', '0']) == 2
     assert '--execute-ticks must be >= 1' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('per_answer', [2, 5, 20])
+def test_the_visual_probe_episodes_balance_the_cue_and_its_slot(per_answer):
+    """Both labels get as many episodes of every value (the balanced folds need it), and the
+    options forced on each episode are the ones its labels are read from."""
+    probed = PROBED['visual']
+    episodes = [probed.episode(i, 100_000) for i in range(3 * per_answer)]
+    assert len({seed for seed, _ in episodes}) == len(episodes)
+    infos = [_episode_info('visual', seed, options) for seed, options in episodes]
+    assert [info['cue'] for info in infos] == [options['cue'] for _, options in episodes]
+    labels = _labels('visual', infos)
+    for label in ('cue', 'slot'):
+        assert (np.bincount(labels[label], minlength=3) == per_answer).all(), label
+    for info, slot in zip(infos, labels['slot']):
+        assert info['order'].split(',')[slot] == info['cue']
+
+
+def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'visual',
+                 '--decision-tick', '0', '--per-answer', '2', '--closed-loop', '1',
+                 '--execute-ticks', '15', '--ddim-steps', '2', '--no-progress']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['task'] == 'visual' and report['episodes'] == 6
+    assert set(report['held_out_accuracy']) == {'cue', 'slot'}
+    for label in ('cue', 'slot'):     # nothing written to memory yet: the same in every episode
+        assert report['held_out_accuracy'][label]['chunk_memory_state'] == 0.333
+    assert report['chunk_end_joint0']['by'] == 'slot'
+    (episode,) = report['closed_loop']['episodes']
+    assert episode['seed'] == 100000 and {'cue', 'slot', 'success'} <= set(episode)
+    assert set(report['closed_loop']['stages']['action_condition']) == {'cue', 'slot'}
+    # The first-frame probe renders spatial pads only.
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'visual']) == 2
+    assert 'give --decision-tick T' in capsys.readouterr().err
