@@ -18,6 +18,11 @@ from remem_vla_ros.sim.world import Block, Light, World
 
 SLOT_XY = ((0.68, 0.15), (0.68, 0.0), (0.68, -0.15))
 LIGHT_XY = (0.32, -0.25)
+# Why 7 cm and not the world's 3.5 cm default: the policy sees 64 x 64 px views, where a 3.5 cm
+# light is 3 x 2 px of the third-person view only, and the frozen tiny backbone did not see its
+# colour: with the light on, no stage of a trained policy named the cue better than chance
+# (BENCHMARKS.md, "twenty-second attempt"). At 7 cm its rows at the chunk-memory queries name it.
+LIGHT_RADIUS = 0.07
 ORDERS = tuple(','.join(p) for p in itertools.permutations(COLORS))
 
 
@@ -25,7 +30,7 @@ def add_visual(world: World, cue: str, order: str, cue_s: float) -> None:
     """The visual task's objects (long_horizon composes them with others)."""
     for color, xy in zip(order.split(','), SLOT_XY):
         world.blocks.append(Block(color, COLORS[color], np.array(xy, dtype=float)))
-    world.lights.append(Light('cue', np.array(LIGHT_XY), COLORS[cue], cue_s))
+    world.lights.append(Light('cue', np.array(LIGHT_XY), COLORS[cue], cue_s, LIGHT_RADIUS))
 
 
 def visual_touch(order: str, color: str):
