@@ -795,13 +795,13 @@ def build_parser() -> argparse.ArgumentParser:
                     'where the accuracy drops, the label is lost. Spatial: the label is the '
                     'start pad, and T = 135 is the return\'s decision (the arm rests at the '
                     'centre before it turns to the pad). Visual: the cue colour and the slot of '
-                    'the block of that colour, and T = 50 is the touch\'s decision (the arm '
-                    'rests at READY, the light is dark). With --closed-loop N too: run N '
-                    'closed-loop episodes of the checkpoint (fast mode) and print, per label '
-                    'and stage at tick T of the policy\'s own history, how often the read-out '
-                    'fitted on the teacher-forced episodes names its label, and how far its '
-                    'features lie from its label\'s teacher-forced ones (drift, in distances '
-                    'between the labels\' centroids).')
+                    'the block of that colour, and T = 47 is the touch\'s decision (the arm '
+                    'rests at READY, the light is dark; it leaves at 50). With --closed-loop N '
+                    'too: run N closed-loop episodes of the checkpoint (fast mode) and print, '
+                    'per label and stage at tick T of the policy\'s own history, how often '
+                    'the read-out fitted on the teacher-forced episodes names its label, and how '
+                    'far its features lie from its label\'s teacher-forced ones (drift, in '
+                    'distances between the labels\' centroids).')
     probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')

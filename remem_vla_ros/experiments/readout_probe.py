@@ -5,12 +5,13 @@
 Each probed task has one decision only memory can make. Spatial: the return, when the block
 stands at the centre, the arm rests, and the pad it came from is seen no more (``start_pad``,
 tick 135). Visual: the touch, when the arm rests at READY and the cue light is dark (``cue``,
-tick 50); the block to touch is the cue's colour in the slots' order, which the frame still
+tick 47); the block to touch is the cue's colour in the slots' order, which the frame still
 shows, so the probe also reads the cued block's ``slot``: what the chunk must combine from
-memory and the frame. This feeds a checkpoint perturbed expert episodes, teacher-forced (the
-policy's chunks are not executed; its memory advances on the expert's frames and state, as in
-training), an equal number per answer. At tick T it asks, per label and stage of the model,
-whether a linear read-out names the label:
+memory and the frame. (Not tick 50: the arm leaves READY then, and the state's first
+millimetres of the move name the slot without any memory.) This feeds a checkpoint perturbed
+expert episodes, teacher-forced (the policy's chunks are not executed; its memory advances on
+the expert's frames and state, as in training), an equal number per answer. At tick T it asks,
+per label and stage of the model, whether a linear read-out names the label:
 
     chunk / frame memory state -> backbone rows at the chunk-memory, frame-memory and action
     queries (the connector's input) -> connector action features -> the action head's condition
@@ -85,7 +86,7 @@ class ProbedTask:
 
 PROBED = {
     'spatial': ProbedTask('spatial', ('start_pad',), (PADS,)),            # decision: tick 135
-    'visual': ProbedTask('visual', ('cue', 'slot'), (tuple(COLORS), SLOTS)),    # tick 50
+    'visual': ProbedTask('visual', ('cue', 'slot'), (tuple(COLORS), SLOTS)),    # tick 47
 }
 
 
