@@ -19,9 +19,10 @@ from remem_vla_ros.sim.world import Block, Light, World
 SLOT_XY = ((0.68, 0.15), (0.68, 0.0), (0.68, -0.15))
 LIGHT_XY = (0.32, -0.25)
 # Why 7 cm and not the world's 3.5 cm default: the policy sees 64 x 64 px views, where a 3.5 cm
-# light is 3 x 2 px of the third-person view only, and the frozen tiny backbone did not see its
-# colour: with the light on, no stage of a trained policy named the cue better than chance
-# (BENCHMARKS.md, "twenty-second attempt"). At 7 cm its rows at the chunk-memory queries name it.
+# light is 3 x 2 px of the third-person view only, and the frozen tiny backbone barely saw its
+# colour: with the light on, a linear read-out named the cue from a trained policy's backbone
+# rows at the chunk-memory queries in 60 % of episodes, from every other stage at chance
+# (BENCHMARKS.md, "twenty-second attempt"). At 7 cm those rows name it in every episode.
 LIGHT_RADIUS = 0.07
 ORDERS = tuple(','.join(p) for p in itertools.permutations(COLORS))
 
