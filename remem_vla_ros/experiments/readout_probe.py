@@ -83,6 +83,12 @@ class ProbedTask:
             return {'start_pad': info['start_pad']}
         return {'cue': info['cue'], 'slot': SLOTS[info['order'].split(',').index(info['cue'])]}
 
+    def classes(self, infos: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+        """Per label, the episodes' class indices (N,)."""
+        values = [self.label_values(info) for info in infos]
+        return {label: np.array([choices.index(v[label]) for v in values])
+                for label, choices in zip(self.labels, self.values)}
+
 
 PROBED = {
     'spatial': ProbedTask('spatial', ('start_pad',), (PADS,)),            # decision: tick 135
@@ -276,7 +282,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
         instructions.append(text)
     images = torch.from_numpy(np.stack(images))             # (N, T, V, S, S, 3)
     states = torch.from_numpy(np.stack(states))             # (N, T, 7)
-    labels = _labels(task, [_episode_info(task, s, o) for s, o in episodes])
+    labels = probed.classes([_episode_info(task, s, o) for s, o in episodes])
     memory = policy.initial_memory(len(episodes))
     for t in tqdm(range(tick), desc='teacher-forced ticks', disable=not progress):
         observation = {'images': images[:, t], 'instructions': instructions,
@@ -319,14 +325,6 @@ def _episode_info(task: str, seed: int, options: dict[str, str]) -> dict[str, An
     """The episode's info (its options and what the seed drew), as the task builds it."""
     from remem_vla_ros.sim.tasks import make_episode
     return make_episode(task, seed, **options).info
-
-
-def _labels(task: str, infos: list[dict[str, Any]]) -> dict[str, np.ndarray]:
-    """Per label, the episodes' class indices (N,)."""
-    probed = PROBED[task]
-    values = [probed.label_values(info) for info in infos]
-    return {label: np.array([choices.index(v[label]) for v in values])
-            for label, choices in zip(probed.labels, probed.values)}
 
 
 def _stages(policy, observation: dict[str, Any], memory) -> tuple[dict, dict[str, np.ndarray]]:
@@ -399,7 +397,7 @@ def _closed_loop(runner, task: str, tick: int, seed: int, episodes: int,
         outcomes.append({'seed': episode_seed,
                          **PROBED[task].label_values(infos[-1]),
                          'success': bool(outcome.success), 'cause': str(outcome.cause)})
-    labels = _labels(task, infos)
+    labels = PROBED[task].classes(infos)
     stages = {}
     for name, x in teacher.items():
         if not x.size:

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.experiments.readout_probe import (_episode_info, _labels, drift,
-                                                   fit_read_out, held_out_accuracy, noise_share,
-                                                   PROBED)
+from remem_vla_ros.experiments.readout_probe import (_episode_info, drift, fit_read_out,
+                                                   held_out_accuracy, noise_share, PROBED)
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -128,7 +127,7 @@ def test_the_visual_probe_episodes_balance_the_cue_and_its_slot(per_answer):
     assert len({seed for seed, _ in episodes}) == len(episodes)
     infos = [_episode_info('visual', seed, options) for seed, options in episodes]
     assert [info['cue'] for info in infos] == [options['cue'] for _, options in episodes]
-    labels = _labels('visual', infos)
+    labels = probed.classes(infos)
     for label in ('cue', 'slot'):
         assert (np.bincount(labels[label], minlength=3) == per_answer).all(), label
     for info, slot in zip(infos, labels['slot']):
