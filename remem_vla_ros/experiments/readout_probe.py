@@ -7,7 +7,9 @@ stands at the centre, the arm rests, and the pad it came from is seen no more (`
 tick 135). Visual: the touch, when the arm rests at READY and the cue light is dark (``cue``,
 tick 47); the block to touch is the cue's colour in the slots' order, which the frame still
 shows, so the probe also reads the cued block's ``slot``: what the chunk must combine from
-memory and the frame. (Not tick 50: the arm leaves READY then, and the state's first
+memory and the frame, and ``left_block``, the left slot's colour, which only the frame shows.
+A stage that names the cue and the left block but not the slot has both halves of the lookup
+and does not combine them. (Not tick 50: the arm leaves READY then, and the state's first
 millimetres of the move name the slot without any memory.) This feeds a checkpoint perturbed
 expert episodes, teacher-forced (the policy's chunks are not executed; its memory advances on
 the expert's frames and state, as in training), an equal number per answer. At tick T it asks,
@@ -56,14 +58,16 @@ class ProbedTask:
     """A task the probe reads: its labels (three values each) and how to pick its episodes.
 
     ``labels[0]`` is the answer memory carries; the last label is what the decision's chunk
-    goes to (the same one for spatial), the one ``chunk_end_joint0`` is averaged by."""
+    goes to (the same one for spatial), the one ``chunk_end_joint0`` is averaged by. A label
+    between them is one the decision also needs (visual: what the frame shows)."""
     task: str
     labels: tuple[str, ...]
     values: tuple[tuple[str, ...], ...]      # per label, its values (the read-out's classes)
 
     def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
         """The ``index``-th probe episode: its seed and the task options it is forced to, in
-        turns over the values of every label (so every class of every label is as frequent)."""
+        turns over the values of the first and last label (so each of their classes is as
+        frequent; a label between them is scored on a balanced subset)."""
         k = index % 3
         if self.task == 'spatial':
             return seed + index, {'start_pad': PADS[k]}
@@ -81,7 +85,9 @@ class ProbedTask:
         """The episode's value of every label."""
         if self.task == 'spatial':
             return {'start_pad': info['start_pad']}
-        return {'cue': info['cue'], 'slot': SLOTS[info['order'].split(',').index(info['cue'])]}
+        order = info['order'].split(',')
+        return {'cue': info['cue'], 'left_block': order[0],
+                'slot': SLOTS[order.index(info['cue'])]}
 
     def classes(self, infos: list[dict[str, Any]]) -> dict[str, np.ndarray]:
         """Per label, the episodes' class indices (N,)."""
@@ -92,8 +98,21 @@ class ProbedTask:
 
 PROBED = {
     'spatial': ProbedTask('spatial', ('start_pad',), (PADS,)),            # decision: tick 135
-    'visual': ProbedTask('visual', ('cue', 'slot'), (tuple(COLORS), SLOTS)),    # tick 47
+    # The left block's colour: with the cue it names the slot (the two others follow from it
+    # and the order's remaining colour), and only the frame shows it.
+    'visual': ProbedTask('visual', ('cue', 'left_block', 'slot'),
+                         (tuple(COLORS), tuple(COLORS), SLOTS)),                 # tick 47
 }
+
+
+def balanced_subset(labels: np.ndarray, classes: int = 3) -> np.ndarray:
+    """Indices of the first min-count episodes of every class, in episode order: the largest
+    subset ``held_out_accuracy`` can score when a label's classes are not equally frequent
+    (visual's ``left_block``; the episodes balance the cue and its slot only)."""
+    least = np.bincount(labels, minlength=classes).min()
+    keep = np.concatenate([np.flatnonzero(labels == k)[:least] for k in range(classes)])
+    return np.sort(keep)
+
 
 
 def held_out_accuracy(features: np.ndarray, labels: np.ndarray, ridge: float = RIDGE
@@ -291,7 +310,11 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     observation = {'images': images[:, tick], 'instructions': instructions,
                    'state': states[:, tick]}
     trace, stages = _stages(policy, observation, memory)
-    accuracy = {label: {name: (round(held_out_accuracy(x, classes), 3) if x.size else None)
+    scored = {label: balanced_subset(classes) for label, classes in labels.items()}
+    # Fewer than 2 per class (a few probe episodes): that label is not scored.
+    accuracy = {label: {name: (round(held_out_accuracy(x[scored[label]],
+                                                       classes[scored[label]]), 3)
+                               if x.size and len(scored[label]) >= 6 else None)
                         for name, x in stages.items()}
                 for label, classes in labels.items()}
     # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
@@ -308,6 +331,8 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
               'chance_standard_error': round(math.sqrt(2 / 9 / len(episodes)), 3),
               'ridge': RIDGE,
               'held_out_accuracy': accuracy,
+              # Per label, the episodes its accuracy is over (fewer: a balanced subset).
+              'episodes_scored': {label: len(kept) for label, kept in scored.items()},
               'chunk_end_joint0': {
                   'noise_draws': NOISE_DRAWS,
                   'noise_share_of_variance': round(noise_share(ends), 3),

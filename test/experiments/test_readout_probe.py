@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.experiments.readout_probe import (_episode_info, drift, fit_read_out,
-                                                   held_out_accuracy, noise_share, PROBED)
+from remem_vla_ros.experiments.readout_probe import (_episode_info, balanced_subset, drift,
+                                                   fit_read_out, held_out_accuracy,
+                                                   noise_share, PROBED, readout_probe)
+from remem_vla_ros.sim.tasks.common import COLORS
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -132,6 +134,34 @@ def test_the_visual_probe_episodes_balance_the_cue_and_its_slot(per_answer):
         assert (np.bincount(labels[label], minlength=3) == per_answer).all(), label
     for info, slot in zip(infos, labels['slot']):
         assert info['order'].split(',')[slot] == info['cue']
+    # The left block is not balanced by the episodes: it is scored on a balanced subset.
+    left = labels['left_block']
+    assert [tuple(COLORS)[k] for k in left] == [i['order'].split(',')[0] for i in infos]
+    kept = balanced_subset(left)
+    counts = np.bincount(left, minlength=3)
+    assert (np.bincount(left[kept], minlength=3) == counts.min()).all()
+    assert len(kept) == 3 * counts.min() and list(kept) == sorted(set(kept))
+
+
+def test_at_the_first_tick_the_visual_frame_names_cue_and_left_block_but_not_their_lookup(
+        tmp_path):
+    """The first frames show the light and the blocks (no perturbation yet): every stage
+    that sees the image names the cue and the left block. The slot follows from the two, but
+    as a lookup (the cue's colour in the order), which no linear read-out of the raw frame's
+    features does: a stage that names the slot has computed it."""
+    report = readout_probe(str(tiny_checkpoint(tmp_path / 'ckpt')), tick=0, per_answer=5,
+                           task='visual', progress=False)
+    assert report['episodes_scored'] == {'cue': 15, 'left_block': 12, 'slot': 15}
+    accuracy = report['held_out_accuracy']
+    for stage in ('backbone_action_rows', 'connector_action_features', 'action_condition'):
+        assert accuracy['cue'][stage] == accuracy['left_block'][stage] == 1.0, stage
+        assert accuracy['slot'][stage] < 0.34, stage
+
+
+def test_a_balanced_subset_keeps_the_first_episodes_of_every_class():
+    labels = np.array([0, 1, 1, 2, 0, 1, 2, 2, 2])
+    assert list(balanced_subset(labels)) == [0, 1, 2, 3, 4, 6]
+    assert list(balanced_subset(np.array([2, 0, 1]))) == [0, 1, 2]
 
 
 def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
@@ -141,13 +171,18 @@ def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
                  '--execute-ticks', '15', '--ddim-steps', '2', '--no-progress']) == 0
     report = json.loads(capsys.readouterr().out)
     assert report['task'] == 'visual' and report['episodes'] == 6
-    assert set(report['held_out_accuracy']) == {'cue', 'slot'}
+    assert set(report['held_out_accuracy']) == {'cue', 'left_block', 'slot'}
     for label in ('cue', 'slot'):     # nothing written to memory yet: the same in every episode
         assert report['held_out_accuracy'][label]['chunk_memory_state'] == 0.333
+    assert report['episodes_scored']['cue'] == report['episodes_scored']['slot'] == 6
+    # 6 episodes hold a left block colour once only: too few to score it (2 of each needed).
+    assert report['episodes_scored']['left_block'] == 3
+    assert set(report['held_out_accuracy']['left_block'].values()) == {None}
     assert report['chunk_end_joint0']['by'] == 'slot'
     (episode,) = report['closed_loop']['episodes']
     assert episode['seed'] == 100000 and {'cue', 'slot', 'success'} <= set(episode)
-    assert set(report['closed_loop']['stages']['action_condition']) == {'cue', 'slot'}
+    assert set(report['closed_loop']['stages']['action_condition']) == {'cue', 'left_block',
+                                                                         'slot'}
     # The first-frame probe renders spatial pads only.
     assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'visual']) == 2
     assert 'give --decision-tick T' in capsys.readouterr().err
