@@ -17,6 +17,7 @@ per label and stage of the model, whether a linear read-out names the label:
 
     chunk / frame memory state -> backbone rows at the chunk-memory, frame-memory and action
     queries (the connector's input) -> connector action features -> the action head's condition
+                                    (and -> connector hindsight features, POP's input)
 
 Decodable means ridge regression on the stage's features, fitted on the other episodes, names
 the label of an episode held out (``held_out_accuracy``). Chance is 1/3. Where the accuracy
@@ -366,6 +367,9 @@ def _stages(policy, observation: dict[str, Any], memory) -> tuple[dict, dict[str
         'backbone_chunk_memory_rows': rows[:, bounds[3]:bounds[4]],
         'backbone_action_rows': rows[:, bounds[0]:bounds[1]],
         'connector_action_features': trace['action_features'],
+        # What POP reconstructs the first frame from (the light on): with POP on, the cue
+        # has to reach these features, whatever the action features do.
+        'connector_hindsight_features': trace['hindsight_features'],
         'action_condition': trace['condition']}
     return trace, {name: x.flatten(1).double().cpu().numpy() for name, x in stages.items()}
 

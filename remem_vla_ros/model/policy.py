@@ -264,14 +264,15 @@ class ReMemVLA(nn.Module):
     @torch.no_grad()
     def trace(self, observation: dict[str, Any], memory: MemoryState) -> dict[str, torch.Tensor]:
         """One tick's intermediate tensors, for probes (experiments/pad_probe.py): the backbone's
-        outputs at every query position (B, N, D), the connector's action features (B, N_a, W)
-        and the action head's condition (B, M, W)."""
+        outputs at every query position (B, N, D), the connector's action and hindsight
+        features (B, N_a, W), (B, N_i, W) and the action head's condition (B, M, W)."""
         hidden, fed, _ = self._backbone_step(observation['images'], observation['instructions'],
                                              memory)
-        action_features = self._connect(hidden, fed)[0]
+        action_features, hindsight_features, *_ = self._connect(hidden, fed)
         condition = self.action_head.condition(
             action_features, self._state(observation, hidden.shape[0]))
-        return {'backbone': hidden, 'action_features': action_features, 'condition': condition}
+        return {'backbone': hidden, 'action_features': action_features,
+                'hindsight_features': hindsight_features, 'condition': condition}
 
     # -- bookkeeping -------------------------------------------------------------------------
 

@@ -153,7 +153,8 @@ def test_at_the_first_tick_the_visual_frame_names_cue_and_left_block_but_not_the
                            task='visual', progress=False)
     assert report['episodes_scored'] == {'cue': 15, 'left_block': 12, 'slot': 15}
     accuracy = report['held_out_accuracy']
-    for stage in ('backbone_action_rows', 'connector_action_features', 'action_condition'):
+    for stage in ('backbone_action_rows', 'connector_action_features',
+                  'connector_hindsight_features', 'action_condition'):
         assert accuracy['cue'][stage] == accuracy['left_block'][stage] == 1.0, stage
         assert accuracy['slot'][stage] < 0.34, stage
 
