@@ -20,7 +20,9 @@ per label and stage of the model, whether a linear read-out names the label:
                                     (and -> connector hindsight features, POP's input)
 
 Decodable means ridge regression on the stage's features, fitted on the other episodes, names
-the label of an episode held out (``held_out_accuracy``). Chance is 1/3. Where the accuracy
+the label of an episode held out (``held_out_accuracy``). Chance is 1/3. How loud the label is
+there is ``signal_share``: the share of the stage's raw variance between the label's classes
+(a label can be decodable and still be a whisper the next layer does not hear). Where the accuracy
 drops from one stage to the next, the label is lost there. The perturbations
 (sim/perturbation.py, as in the perturbed demos) make episodes of one answer differ, so a stage
 has to separate answers by more than the episode-to-episode variation.
@@ -145,6 +147,26 @@ def held_out_accuracy(features: np.ndarray, labels: np.ndarray, ridge: float = R
         name = fit_read_out(x[keep], labels[keep], classes, ridge)
         right += int((name(x[~keep]) == labels[~keep]).sum())
     return right / len(labels)
+
+
+def signal_share(features: np.ndarray, labels: np.ndarray) -> float:
+    """The share of the features' raw (unstandardised) variance that lies between the
+    label's class means: how loud the label is at a stage, where ``held_out_accuracy``, on
+    standardised features, says only whether it is there. A label in one direction of 0.3 %
+    of the variance is named perfectly by the read-out and is still buried for the next
+    layer. 1: the classes are points; a label with no signal scores about
+    (C - 1) / (N - 1), or less where the big directions are balanced over its classes.
+
+    :param features: (N, F). :param labels: (N,) ints.
+    """
+    x = np.asarray(features, dtype=np.float64).reshape(len(labels), -1)
+    total = x.var(0).sum()
+    if total <= 0:
+        return 0.0
+    mean = x.mean(0)
+    between = sum((labels == k).mean() * np.square(x[labels == k].mean(0) - mean).sum()
+                  for k in np.unique(labels))
+    return float(between / total)
 
 
 def fit_read_out(features: np.ndarray, labels: np.ndarray, classes: int,
@@ -318,6 +340,10 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                                if x.size and len(scored[label]) >= 6 else None)
                         for name, x in stages.items()}
                 for label, classes in labels.items()}
+    share = {label: {name: (round(signal_share(x[scored[label]], classes[scored[label]]), 4)
+                            if x.size else None)
+                     for name, x in stages.items()}
+             for label, classes in labels.items()}
     # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
     ends = np.array([[float(policy.decode_chunk(
         trace['condition'][i:i + 1], states[i:i + 1, tick],
@@ -332,6 +358,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
               'chance_standard_error': round(math.sqrt(2 / 9 / len(episodes)), 3),
               'ridge': RIDGE,
               'held_out_accuracy': accuracy,
+              'signal_share': share,
               # Per label, the episodes its accuracy is over (fewer: a balanced subset).
               'episodes_scored': {label: len(kept) for label, kept in scored.items()},
               'chunk_end_joint0': {

@@ -9,7 +9,8 @@ import pytest
 from remem_vla_ros.cli.main import main
 from remem_vla_ros.experiments.readout_probe import (_episode_info, balanced_subset, drift,
                                                    fit_read_out, held_out_accuracy,
-                                                   noise_share, PROBED, readout_probe)
+                                                   noise_share, PROBED, readout_probe,
+                                                   signal_share)
 from remem_vla_ros.sim.tasks.common import COLORS
 from tiny_checkpoint import tiny_checkpoint
 
@@ -26,6 +27,23 @@ def test_the_read_out_finds_a_signal_and_keeps_noise_at_chance():
     assert held_out_accuracy(np.ones((30, 5)), labels) == 10 / 30
     with pytest.raises(ValueError, match='as many episodes of every class'):
         held_out_accuracy(np.ones((5, 2)), np.array([0, 0, 1, 1, 1]))
+
+
+def test_the_signal_share_tells_a_loud_label_from_a_decodable_whisper():
+    rng = np.random.default_rng(0)
+    labels = np.repeat(np.arange(3), 20)
+    points = np.eye(3)[labels] * 5.0                     # every class one point
+    assert signal_share(points, labels) == pytest.approx(1.0)
+    noise = rng.normal(size=(60, 400))
+    assert signal_share(noise, labels) == pytest.approx(2 / 59, rel=0.2)
+    assert signal_share(np.ones((60, 4)), labels) == 0.0
+    # Three quiet features name the class exactly; 50 loud ones, the same in every class's
+    # episodes (balanced over the classes, as the probe balances the block order), hold the
+    # variance: decodable, and a whisper.
+    loud = np.tile(rng.normal(size=(20, 50)) * 10.0, (3, 1))
+    whisper = np.concatenate([loud, 0.1 * np.eye(3)[labels]], 1)
+    assert held_out_accuracy(whisper, labels) == 1.0
+    assert signal_share(whisper, labels) < 0.001
 
 
 def test_at_the_first_tick_only_what_sees_the_image_names_the_pad(tmp_path, capsys):
@@ -176,6 +194,8 @@ def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
     for label in ('cue', 'slot'):     # nothing written to memory yet: the same in every episode
         assert report['held_out_accuracy'][label]['chunk_memory_state'] == 0.333
     assert report['episodes_scored']['cue'] == report['episodes_scored']['slot'] == 6
+    assert report['signal_share']['cue']['chunk_memory_state'] == 0.0   # one point so far
+    assert 0.0 < report['signal_share']['cue']['backbone_action_rows'] <= 1.0
     # 6 episodes hold a left block colour once only: too few to score it (2 of each needed).
     assert report['episodes_scored']['left_block'] == 3
     assert set(report['held_out_accuracy']['left_block'].values()) == {None}
