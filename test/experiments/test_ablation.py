@@ -121,3 +121,6 @@ def test_every_variant_is_a_valid_training_override():
     memory_state = load_train_config(None, ['dataset=d', 'out=o', *_variant_options(
         'dual-memory-state')]).policy_config()
     assert memory_state.connector.read_memory_state is True
+    pop5 = load_train_config(None, ['dataset=d', 'out=o', *_variant_options(
+        'dual-pop5')]).policy_config()
+    assert pop5.image_head.enabled and pop5.image_head.loss_weight == 5.0
