@@ -341,7 +341,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                         for name, x in stages.items()}
                 for label, classes in labels.items()}
     share = {label: {name: (round(signal_share(x[scored[label]], classes[scored[label]]), 4)
-                            if x.size else None)
+                            if x.size and len(scored[label]) >= 6 else None)
                      for name, x in stages.items()}
              for label, classes in labels.items()}
     # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.

@@ -199,6 +199,7 @@ def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
     # 6 episodes hold a left block colour once only: too few to score it (2 of each needed).
     assert report['episodes_scored']['left_block'] == 3
     assert set(report['held_out_accuracy']['left_block'].values()) == {None}
+    assert set(report['signal_share']['left_block'].values()) == {None}
     assert report['chunk_end_joint0']['by'] == 'slot'
     (episode,) = report['closed_loop']['episodes']
     assert episode['seed'] == 100000 and {'cue', 'slot', 'success'} <= set(episode)
