@@ -20,10 +20,10 @@ per label and stage of the model, whether a linear read-out names the label:
                                     (and -> connector hindsight features, POP's input)
 
 Decodable means ridge regression on the stage's features, fitted on the other episodes, names
-the label of an episode held out (``held_out_accuracy``). Chance is 1/3. How loud the label is
-there is ``signal_share``: the share of the stage's raw variance between the label's classes
-(a label can be decodable and still be a whisper the next layer does not hear). Where the accuracy
-drops from one stage to the next, the label is lost there. The perturbations
+the label of an episode held out (``held_out_accuracy``). Chance is 1/3. Where the accuracy
+drops from one stage to the next, the label is lost there. How loud the label is at a stage is
+``signal_share``, the share of its raw variance between the label's classes: a label can be
+decodable and still be a whisper the next layer does not hear. The perturbations
 (sim/perturbation.py, as in the perturbed demos) make episodes of one answer differ, so a stage
 has to separate answers by more than the episode-to-episode variation.
 
@@ -115,7 +115,6 @@ def balanced_subset(labels: np.ndarray, classes: int = 3) -> np.ndarray:
     least = np.bincount(labels, minlength=classes).min()
     keep = np.concatenate([np.flatnonzero(labels == k)[:least] for k in range(classes)])
     return np.sort(keep)
-
 
 
 def held_out_accuracy(features: np.ndarray, labels: np.ndarray, ridge: float = RIDGE
@@ -394,8 +393,8 @@ def _stages(policy, observation: dict[str, Any], memory) -> tuple[dict, dict[str
         'backbone_chunk_memory_rows': rows[:, bounds[3]:bounds[4]],
         'backbone_action_rows': rows[:, bounds[0]:bounds[1]],
         'connector_action_features': trace['action_features'],
-        # What POP reconstructs the first frame from (the light on): with POP on, the cue
-        # has to reach these features, whatever the action features do.
+        # What POP reconstructs the first frame from (visual: the light on), so POP asks the
+        # cue to reach these features, whatever the action features do.
         'connector_hindsight_features': trace['hindsight_features'],
         'action_condition': trace['condition']}
     return trace, {name: x.flatten(1).double().cpu().numpy() for name, x in stages.items()}
