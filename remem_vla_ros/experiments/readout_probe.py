@@ -333,16 +333,15 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                    'state': states[:, tick]}
     trace, stages = _stages(policy, observation, memory)
     scored = {label: balanced_subset(classes) for label, classes in labels.items()}
-    # Fewer than 2 per class (a few probe episodes): that label is not scored.
-    accuracy = {label: {name: (round(held_out_accuracy(x[scored[label]],
-                                                       classes[scored[label]]), 3)
-                               if x.size and len(scored[label]) >= 6 else None)
+
+    def per_stage(measure, digits: int) -> dict[str, dict[str, float | None]]:
+        # Fewer than 2 per class (a few probe episodes): that label is not scored.
+        return {label: {name: (round(measure(x[kept], labels[label][kept]), digits)
+                               if x.size and len(kept) >= 6 else None)
                         for name, x in stages.items()}
-                for label, classes in labels.items()}
-    share = {label: {name: (round(signal_share(x[scored[label]], classes[scored[label]]), 4)
-                            if x.size and len(scored[label]) >= 6 else None)
-                     for name, x in stages.items()}
-             for label, classes in labels.items()}
+                for label, kept in scored.items()}
+    accuracy = per_stage(held_out_accuracy, 3)
+    share = per_stage(signal_share, 4)
     # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
     ends = np.array([[float(policy.decode_chunk(
         trace['condition'][i:i + 1], states[i:i + 1, tick],
