@@ -193,16 +193,16 @@ def _gen_demos(args: argparse.Namespace) -> int:
         print(f'remem-vla gen-demos: --episodes must be >= 1, got {args.episodes}',
               file=sys.stderr)
         return 2
-    if args.balanced and options:
-        print('remem-vla gen-demos: --balanced picks seeds by the answers the seeds draw; '
-              '--task-option would overrule them (give one or the other)', file=sys.stderr)
-        return 2
     takeover = _takeover_source(args, perturbation)
     if takeover is False:
         return 2
     if args.balanced:
         from remem_vla_ros.sim.tasks.balanced import balanced_seeds
-        seeds = balanced_seeds(args.task, args.episodes, args.seed)
+        try:
+            seeds = balanced_seeds(args.task, args.episodes, args.seed, options=options)
+        except ValueError as error:           # the options leave one answer only
+            print(f'remem-vla gen-demos: --balanced: {error}', file=sys.stderr)
+            return 2
     else:
         seeds = list(range(args.seed, args.seed + args.episodes))
     if args.mode == 'fast':
@@ -328,6 +328,30 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ablation_task_options(args: argparse.Namespace) -> dict | None:
+    """--task-option TASK:KEY=VALUE items as {task: {key: value}}, checked against the task
+    and --tasks before any work; None, after one line on stderr, if one is bad."""
+    from remem_vla_ros.ros.parameters import ParameterError
+    from remem_vla_ros.ros.sim_scene_node import parse_options
+    from remem_vla_ros.sim.tasks import make_episode
+    items: dict[str, list[str]] = {}
+    for item in args.task_option:
+        task, sep, option = item.partition(':')
+        if not sep or task not in args.tasks:
+            print(f'remem-vla ablation: --task-option {item!r} is not TASK:KEY=VALUE with TASK '
+                  f'one of --tasks ({" ".join(args.tasks)})', file=sys.stderr)
+            return None
+        items.setdefault(task, []).append(option)
+    try:
+        options = {task: parse_options(given) for task, given in items.items()}
+        for task, given in options.items():
+            make_episode(task, 0, **given)
+    except (ParameterError, ValueError) as error:
+        print(f'remem-vla ablation: {error}', file=sys.stderr)
+        return None
+    return options
+
+
 def _ablation(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -335,6 +359,9 @@ def _ablation(args: argparse.Namespace) -> int:
     from remem_vla_ros.experiments.ablation import run
     perturbation = _perturbation(args, 'ablation')
     if perturbation is False:
+        return 2
+    task_options = _ablation_task_options(args)
+    if task_options is None:
         return 2
     if not _execute_ticks_valid(args, 'ablation'):
         return 2
@@ -346,7 +373,7 @@ def _ablation(args: argparse.Namespace) -> int:
                       progress=not args.no_progress, backbone_steps=args.backbone_steps,
                       execute_ticks=args.execute_ticks, perturbation=perturbation,
                       image_format=args.image_format, balanced=args.balanced,
-                      ddim_steps=args.ddim_steps)
+                      ddim_steps=args.ddim_steps, task_options=task_options)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -748,6 +775,12 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument('--balanced', action='store_true',
                           help='demo seeds in turns over each task\'s answers, as gen-demos '
                           '--balanced: every answer gets as many demos')
+    ablation.add_argument('--task-option', action='append', default=[],
+                          metavar='TASK:KEY=VALUE',
+                          help='a task option the task\'s demos and evaluations are all played '
+                          'with, repeatable (e.g. visual:cue_s=10: the cue light stays on '
+                          'through the decision, a control that needs no memory); the table '
+                          'heads the task with it. ' + options_help)
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
 

@@ -70,11 +70,17 @@ def _seed_kind(balanced: bool) -> str:
 
 def record(out: Path, tasks: list[str], demos: int, progress: bool,
            perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
-           balanced: bool = False) -> None:
+           balanced: bool = False, task_options: dict[str, dict[str, Any]] | None = None
+           ) -> None:
     """:param balanced: seeds in turns over the task's answers (sim/tasks/balanced.py), not
-    0, 1, 2, ..."""
+    0, 1, 2, ...
+    :param task_options: per task, the task options every demo is played with."""
     from remem_vla_ros.sim.fast_demos import record_demos
     from remem_vla_ros.sim.tasks.balanced import balanced_seeds
+
+    def options_of(task: str) -> dict[str, Any]:
+        return (task_options or {}).get(task, {})
+
     for task in tasks:
         path = out / 'bags' / task
         if _stage(path):
@@ -87,19 +93,24 @@ def record(out: Path, tasks: list[str], demos: int, progress: bool,
             if done.get('balanced', False) != balanced:
                 raise ValueError(f'{path} holds {_seed_kind(not balanced)} demos, not '
                                  f'{_seed_kind(balanced)} ones: give another --out')
+            if done.get('options', {}) != options_of(task):
+                raise ValueError(f'{path} holds demos with the task options '
+                                 f'{done.get("options", {})}, not {options_of(task)}: give '
+                                 'another --out')
             continue
         if path.exists():                    # an interrupted recording: start it over
             shutil.rmtree(path)
         start = time.monotonic()
-        seeds = balanced_seeds(task, demos) if balanced else range(demos)
-        results = record_demos(task, seeds, path, progress=progress,
+        seeds = (balanced_seeds(task, demos, options=options_of(task)) if balanced
+                 else range(demos))
+        results = record_demos(task, seeds, path, options=options_of(task), progress=progress,
                                perturbation=perturbation, image_format=image_format)
         failed = [r for r in results if not r['success']]
         if failed:
             raise RuntimeError(f'the {task} expert failed {len(failed)} demos: {failed[:3]}')
         _done(path, {'demos': demos, 'seconds': round(time.monotonic() - start, 1),
                      'perturbation': _as_record(perturbation), 'image_format': image_format,
-                     'balanced': balanced})
+                     'balanced': balanced, 'options': options_of(task)})
 
 
 def convert(out: Path, tasks: list[str], progress: bool,
@@ -166,12 +177,16 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
 
 def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode: str,
              progress: bool, execute_ticks: int | None = None,
-             ddim_steps: int | None = None) -> dict[str, Any]:
+             ddim_steps: int | None = None, options: dict[str, Any] | None = None
+             ) -> dict[str, Any]:
+    """:param options: the task options every episode is played with (the demos' ones)."""
     path = out / 'eval' / mode / variant / f'{task}.json'
+    options = options or {}
     if path.is_file():
         done = json.loads(path.read_text())
-        asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps}
-        given = {k: done.get(k) for k in asked}
+        asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps, 'options': options}
+        # An evaluation from before results named their options had none.
+        given = {k: done.get(k, {} if k == 'options' else None) for k in asked}
         if given != asked:
             raise ValueError(f'{path} was evaluated with {given}, not {asked}: give another '
                              '--out or remove it')
@@ -181,19 +196,26 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run_eval
     else:
         from remem_vla_ros.sim.evaluation import evaluate as run_eval
-    result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, checkpoint=str(run),
-                      progress=progress, execute_ticks=execute_ticks, ddim_steps=ddim_steps)
+    result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, options=options,
+                      checkpoint=str(run), progress=progress, execute_ticks=execute_ticks,
+                      ddim_steps=ddim_steps)
     result['execute_ticks'] = execute_ticks
     result['ddim_steps'] = ddim_steps
+    result['options'] = options
     result['seconds'] = round(time.monotonic() - start, 1)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=2) + '\n')
     return result
 
 
-def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str) -> str:
-    """Markdown: success % (95 % interval) per variant and task, and the average."""
-    lines = [f'| variant ({mode}) | ' + ' | '.join(tasks) + ' | average |',
+def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str,
+          task_options: dict[str, dict[str, Any]] | None = None) -> str:
+    """Markdown: success % (95 % interval) per variant and task, and the average; a task
+    played with options is headed by them (visual cue_s=10)."""
+    def heading(task: str) -> str:
+        options = (task_options or {}).get(task)
+        return ' '.join([task, *(f'{k}={v}' for k, v in (options or {}).items())])
+    lines = [f'| variant ({mode}) | ' + ' | '.join(map(heading, tasks)) + ' | average |',
              '|---|' + '---|' * (len(tasks) + 1)]
     chance: dict[str, float] = {}
     for variant, per_task in results.items():
@@ -248,7 +270,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
         progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
         perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
-        balanced: bool = False, ddim_steps: int | None = None) -> dict[str, Any]:
+        balanced: bool = False, ddim_steps: int | None = None,
+        task_options: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
@@ -260,8 +283,16 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         start on every spatial pad; sim/tasks/balanced.py), not consecutive seeds.
     :param ddim_steps: DDIM steps per chunk in every evaluation (policy_node's ddim_steps;
         None: each checkpoint's own sample_steps).
+    :param task_options: per task, task options its demos and evaluations are played with
+        (visual ``{'cue_s': 10.0}``: the cue light stays on through the decision, a control
+        that needs no memory); unset ones are drawn from each episode's seed.
     """
     out = Path(out)
+    task_options = {t: dict(o) for t, o in (task_options or {}).items() if o}
+    stray = sorted(set(task_options) - set(tasks))
+    if stray:
+        raise ValueError(f'task options for {", ".join(stray)}, which are not among the tasks '
+                         f'{tasks}')
     out.mkdir(parents=True, exist_ok=True)
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:
@@ -269,7 +300,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     if ddim_steps is not None:
         _check_ddim_steps(ddim_steps, variants, train_overrides)
     started = time.monotonic()
-    record(out, tasks, demos, progress, perturbation, image_format, balanced)
+    record(out, tasks, demos, progress, perturbation, image_format, balanced, task_options)
     dataset = convert(out, tasks, progress, image_format)
     backbone = pretrain_backbone(out, dataset, backbone_steps, progress)
     if backbone is not None:
@@ -283,27 +314,29 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
             'long_horizon' in tasks else tasks
         results['fast'][variant] = {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast',
-                                                progress, execute_ticks, ddim_steps)
+                                                progress, execute_ticks, ddim_steps,
+                                                task_options.get(t))
                                     for t in variant_tasks}
     if ros_episodes and variants:
         run_dir = out / 'runs' / variants[0]
         results['ros'][variants[0]] = {t: evaluate(out, run_dir, variants[0], t, ros_episodes,
                                                    'ros', progress, execute_ticks,
-                                                   ddim_steps)
+                                                   ddim_steps, task_options.get(t))
                                        for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'execute_ticks': execute_ticks,
                'ddim_steps': ddim_steps,
                'perturbation': _as_record(perturbation), 'image_format': image_format,
-               'balanced': balanced, 'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
+               'balanced': balanced, 'task_options': task_options,
+               'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),
                'machine': f'{platform.machine()}, {platform.processor() or "cpu"}, '
                           f'{_cores()} cores', 'results': results}
     (out / 'results.json').write_text(json.dumps(summary, indent=2) + '\n')
-    text = table(results['fast'], tasks, 'fast')
+    text = table(results['fast'], tasks, 'fast', task_options)
     if results['ros']:
-        text += '\n\n' + table(results['ros'], tasks, 'ros')
+        text += '\n\n' + table(results['ros'], tasks, 'ros', task_options)
     (out / 'table.md').write_text(text + '\n')
     plot(results['fast'], tasks, out / 'ablation.png')
     return summary

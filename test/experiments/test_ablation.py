@@ -60,7 +60,7 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     two_steps = [a if a != '1' or args[i - 1] != '--ddim-steps' else '2'
                  for i, a in enumerate(args)]
     assert main(two_steps) == 1
-    assert "not {'execute_ticks': 2, 'ddim_steps': 2}" in capsys.readouterr().err
+    assert "not {'execute_ticks': 2, 'ddim_steps': 2, 'options': {}}" in capsys.readouterr().err
 
 
 def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monkeypatch):
@@ -80,6 +80,61 @@ def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monke
     # Seeds 0-2 start on the right, middle, right pads; 11 is the first left start.
     assert asked == {'spatial': [0, 1, 11], 'temporal': [0, 1, 2]}
     assert json.loads((tmp_path / 'a/bags/spatial/done.json').read_text())['balanced']
+
+
+def test_task_options_reach_the_demos_and_the_evaluations_and_are_not_mixed(tmp_path,
+                                                                            monkeypatch):
+    from remem_vla_ros.experiments import ablation
+    from remem_vla_ros.sim import evaluation, fast_demos
+
+    asked = {}
+
+    def record_demos(task, seeds, path, options=None, **kwargs):
+        asked['demos'] = (list(seeds), options)
+        path.mkdir(parents=True)
+        return [{'success': True}]
+
+    def evaluate(task, episodes, policy, seed=0, options=None, **kwargs):
+        asked['eval'] = options
+        return {'success_rate': 0.5, 'ci95': [0.1, 0.9], 'episodes': episodes, 'chance': 1 / 3}
+
+    monkeypatch.setattr(fast_demos, 'record_demos', record_demos)
+    monkeypatch.setattr(evaluation, 'evaluate', evaluate)
+    lit = {'visual': {'cue_s': 10}}
+    ablation.record(tmp_path, ['visual'], 6, progress=False, balanced=True, task_options=lit)
+    from remem_vla_ros.sim.tasks.balanced import balanced_seeds
+    assert asked['demos'] == (balanced_seeds('visual', 6, options={'cue_s': 10}), {'cue_s': 10})
+    assert json.loads((tmp_path / 'bags/visual/done.json').read_text())['options'] == \
+        {'cue_s': 10}
+    # The same OUT asked for other options (or none) is refused, not mixed.
+    for other in ({}, {'visual': {'cue_s': 3}}):
+        with pytest.raises(ValueError, match=r"holds demos with the task options \{'cue_s': "
+                           r"10\}, not"):
+            ablation.record(tmp_path, ['visual'], 6, progress=False, balanced=True,
+                            task_options=other)
+    result = ablation.evaluate(tmp_path, tmp_path / 'run', 'dual', 'visual', 2, 'fast', False,
+                               options={'cue_s': 10})
+    assert asked['eval'] == {'cue_s': 10} and result['options'] == {'cue_s': 10}
+    with pytest.raises(ValueError, match="not {'execute_ticks': None, 'ddim_steps': None, "
+                       "'options': {}}"):
+        ablation.evaluate(tmp_path, tmp_path / 'run', 'dual', 'visual', 2, 'fast', False)
+    # The table names what the task was played with.
+    text = ablation.table({'none': {'visual': result}}, ['visual'], 'fast', lit)
+    assert text.splitlines()[0] == '| variant (fast) | visual cue_s=10 | average |'
+
+
+@pytest.mark.parametrize('option, message', [
+    ('cue_s=10', "'cue_s=10' is not TASK:KEY=VALUE with TASK one of --tasks (visual)"),
+    ('spatial:start_pad=left', "not TASK:KEY=VALUE with TASK one of --tasks (visual)"),
+    ('visual:cue_s=99', 'task option cue_s must be in [0.2, 10], got 99.0'),
+    ('visual:colour=red', 'task visual has no option colour'),
+    ('visual:cue_s', "'cue_s' is not key=value")])
+def test_bad_ablation_task_options_are_refused_before_anything_is_recorded(tmp_path, capsys,
+                                                                           option, message):
+    assert main(['ablation', '--out', str(tmp_path / 'y'), '--tasks', 'visual',
+                 '--task-option', option, '--no-progress']) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / 'y').exists()
 
 
 @pytest.mark.parametrize('flags, message', [

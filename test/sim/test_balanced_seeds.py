@@ -69,3 +69,18 @@ def test_balanced_spatial_seeds_give_no_warning():
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         balanced_seeds('spatial', 42)
+
+
+def test_the_answers_are_balanced_as_the_options_play_them():
+    # A forced option skips its draw from the seed, and the options drawn after it shift, so
+    # the seeds are picked with the options the demos get (the refusal below shows they are).
+    for options in ({'order': 'red,green,yellow'}, {'cue_s': 10.0}):
+        seeds = balanced_seeds('visual', 6, options=options)
+        cues = [make_episode('visual', s, **options).info['cue'] for s in seeds]
+        assert collections.Counter(cues) == {'red': 2, 'green': 2, 'yellow': 2}
+
+
+def test_options_that_leave_one_answer_are_refused():
+    with pytest.raises(ValueError, match="the options {'start_pad': 'left'} give every spatial "
+                       "episode the answer return_pad=left: there are no answers to balance"):
+        balanced_seeds('spatial', 3, options={'start_pad': 'left'})

@@ -87,11 +87,14 @@ def test_balanced_demos_start_once_on_every_pad(tmp_path, capsys):
         'episode_0000', 'episode_0001', 'episode_0002']
 
 
-def test_balanced_with_a_task_option_or_no_episodes_is_refused(tmp_path, capsys):
+def test_balanced_with_an_option_that_fixes_the_answer_or_no_episodes_is_refused(tmp_path,
+                                                                                 capsys):
     common = ['gen-demos', '--task', 'spatial', '--mode', 'fast', '--out', str(tmp_path / 'b')]
     assert main(common + ['--episodes', '3', '--balanced',
                           '--task-option', 'start_pad=left']) == 2
-    assert '--task-option would overrule them' in capsys.readouterr().err
+    assert ("--balanced: the options {'start_pad': 'left'} give every spatial episode the "
+            "answer return_pad=left: there are no answers to balance"
+            in capsys.readouterr().err)
     assert main(common + ['--episodes', '0']) == 2
     assert '--episodes must be >= 1, got 0' in capsys.readouterr().err
     assert not (tmp_path / 'b').exists()

@@ -12,14 +12,20 @@ common answer most (on spatial, evening this out did not change the success rate
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 SEED_WINDOW = 100     # seeds looked at from ``first`` on, at the least
 
 
 def balanced_seeds(task: str, episodes: int, first: int = 0,
-                   window: int = SEED_WINDOW) -> list[int]:
+                   window: int = SEED_WINDOW, options: dict[str, Any] | None = None
+                   ) -> list[int]:
     """``episodes`` distinct seeds from ``first`` on that take turns over the task's answers,
     in the order the answers first appear; each answer's seeds in increasing order.
+
+    ``options`` are the task options the episodes will be played with (make_episode): the
+    answers are read with them, since an option can change what a seed draws. Options that
+    leave one answer only (visual ``cue=red``) are refused: there is nothing to balance.
 
     It looks at max(window, 3 * episodes) seeds. An answer drawn less than a third as often
     as an even share runs out there, and then the others fill its turns (with a
@@ -32,7 +38,11 @@ def balanced_seeds(task: str, episodes: int, first: int = 0,
         raise ValueError(f'episodes must be >= 0, got {episodes}')
     groups: dict[str, list[int]] = {}
     for seed in range(first, first + max(window, 3 * episodes)):
-        groups.setdefault(answer_label(task, make_episode(task, seed).info), []).append(seed)
+        info = make_episode(task, seed, **(options or {})).info
+        groups.setdefault(answer_label(task, info), []).append(seed)
+    if len(groups) == 1 and episodes > 1:
+        raise ValueError(f'the options {options} give every {task} episode the answer '
+                         f'{next(iter(groups))}: there are no answers to balance')
     picked: list[int] = []
     queues = [list(seeds) for seeds in groups.values()]
     while len(picked) < episodes:
