@@ -742,7 +742,9 @@ def build_parser() -> argparse.ArgumentParser:
                     + ', '.join(VARIANTS) + ' (dual-bX: the b sweep, evaluated on '
                     'long_horizon only when it is among the tasks; dual-memory-state: not the '
                     'paper\'s, the connector also reads the memory states; dual-pop5: not the '
-                    'paper\'s, Past Observation Prediction weighted 5 instead of 0.5).')
+                    'paper\'s, Past Observation Prediction weighted 5 instead of 0.5; '
+                    'dual-input-norm: not the paper\'s, the backbone\'s rows standardised by '
+                    'running statistics before the connector).')
     ablation.add_argument('--out', required=True, help='experiment directory')
     ablation.add_argument('--tasks', nargs='+', default=list(TASKS), choices=TASKS,
                           metavar='TASK', help='tasks (default: all six)')

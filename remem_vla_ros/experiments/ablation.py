@@ -41,6 +41,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # Not the paper's either: POP weighted 10 times its lambda_img (0.5). At our 32 px target
     # the visual task's cue light is 12 of 1024 pixels (BENCHMARKS.md, twenty-third attempt).
     'dual-pop5': {'image_head.loss_weight': 5.0},
+    # Nor this: the backbone's rows standardised before the connector (model/config.py,
+    # ConnectorConfig.input_norm; BENCHMARKS.md, twenty-fourth attempt).
+    'dual-input-norm': {'connector.input_norm': 'running'},
     **{f'dual-b{b:g}': {'memory.frame_beta': b, 'memory.chunk_beta': b}
        for b in (0.0, 0.3, 0.7, 0.9, 1.0)},                # the b sweep (0.5 is 'dual')
 }

@@ -136,6 +136,9 @@ class MemoryConfig:
         return self.num_queries - self.num_frame
 
 
+INPUT_NORMS = ('none', 'running')     # ConnectorConfig.input_norm
+
+
 @dataclass(frozen=True)
 class ConnectorConfig:
     """Bidirectional transformer over [H_a, H_i, Qt_f, Qt_c]."""
@@ -150,12 +153,26 @@ class ConnectorConfig:
     # twenty-first attempt). It did not lift the closed loop there (29 of 60 against 28). The
     # states stay detached: the recurrence is unchanged.
     read_memory_state: bool = False
+    # How the backbone's rows are scaled before the connector reads them. Not the paper's
+    # (its connector reads Qwen3-VL's rows as they come). 'none': as they come. 'running':
+    # each query position's feature standardised by running statistics of the training
+    # batches (Connector). Why: the tiny frozen backbone's rows are nearly one constant vector
+    # (mean pairwise cosine 0.988), and what they carry about an episode is a sliver on top:
+    # the visual cue differs between classes by 0.3 % of the rows' norm at the chunk-memory
+    # queries, the spatial start pad by 1.7 %. Per-token LayerNorm keeps the constant vector,
+    # so the cue stays a sliver through the connector (1 % of the action head's condition,
+    # whose chunk then ignores it); standardising removes it (BENCHMARKS.md, twenty-fourth
+    # attempt).
+    input_norm: str = 'none'
 
     def __post_init__(self) -> None:
         _check(self.width % self.heads == 0,
                f'connector.width ({self.width}) must be divisible by connector.heads '
                f'({self.heads})')
         _check(self.layers >= 1, 'connector.layers must be >= 1')
+        _check(self.input_norm in INPUT_NORMS,
+               f'connector.input_norm must be one of {list(INPUT_NORMS)}, got '
+               f'{self.input_norm!r}')
 
 
 @dataclass(frozen=True)
