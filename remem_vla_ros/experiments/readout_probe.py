@@ -23,7 +23,10 @@ Decodable means ridge regression on the stage's features, fitted on the other ep
 the label of an episode held out (``held_out_accuracy``). Chance is 1/3. Where the accuracy
 drops from one stage to the next, the label is lost there. How loud the label is at a stage is
 ``signal_share``, the share of its raw variance between the label's classes: a label can be
-decodable and still be a whisper the next layer does not hear. The perturbations
+decodable and still be a whisper the next layer does not hear; and ``signal_contrast``, how far
+apart the classes lie against the size of the feature vectors themselves (rows that are one
+large vector plus a sliver give every label a small contrast, whatever its share). The
+perturbations
 (sim/perturbation.py, as in the perturbed demos) make episodes of one answer differ, so a stage
 has to separate answers by more than the episode-to-episode variation.
 
@@ -166,6 +169,26 @@ def signal_share(features: np.ndarray, labels: np.ndarray) -> float:
     between = sum((labels == k).mean() * np.square(x[labels == k].mean(0) - mean).sum()
                   for k in np.unique(labels))
     return float(between / total)
+
+
+def signal_contrast(features: np.ndarray, labels: np.ndarray) -> float:
+    """How far apart the label's class means lie against the size of the feature vectors
+    themselves: sqrt(between-class variance / mean squared norm). ``signal_share`` is
+    relative to how much episodes differ at all; where every episode's features are one
+    large vector plus a sliver (the tiny backbone's rows), a label can hold most of that
+    sliver and still be 0.3 % of the vector, which a per-token LayerNorm'd layer sees as
+    almost nothing. 0: no class differs; 1: the class means differ by the vectors' size.
+
+    :param features: (N, F). :param labels: (N,) ints.
+    """
+    x = np.asarray(features, dtype=np.float64).reshape(len(labels), -1)
+    size = np.square(x).sum(1).mean()
+    if size <= 0:
+        return 0.0
+    mean = x.mean(0)
+    between = sum((labels == k).mean() * np.square(x[labels == k].mean(0) - mean).sum()
+                  for k in np.unique(labels))
+    return float(np.sqrt(between / size))
 
 
 def fit_read_out(features: np.ndarray, labels: np.ndarray, classes: int,
@@ -342,6 +365,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                 for label, kept in scored.items()}
     accuracy = per_stage(held_out_accuracy, 3)
     share = per_stage(signal_share, 4)
+    contrast = per_stage(signal_contrast, 4)
     # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
     ends = np.array([[float(policy.decode_chunk(
         trace['condition'][i:i + 1], states[i:i + 1, tick],
@@ -357,6 +381,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
               'ridge': RIDGE,
               'held_out_accuracy': accuracy,
               'signal_share': share,
+              'signal_contrast': contrast,
               # Per label, the episodes its accuracy is over (fewer: a balanced subset).
               'episodes_scored': {label: len(kept) for label, kept in scored.items()},
               'chunk_end_joint0': {

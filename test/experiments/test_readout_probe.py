@@ -10,7 +10,7 @@ from remem_vla_ros.cli.main import main
 from remem_vla_ros.experiments.readout_probe import (_episode_info, balanced_subset, drift,
                                                    fit_read_out, held_out_accuracy,
                                                    noise_share, PROBED, readout_probe,
-                                                   signal_share)
+                                                   signal_contrast, signal_share)
 from remem_vla_ros.sim.tasks.common import COLORS
 from tiny_checkpoint import tiny_checkpoint
 
@@ -44,6 +44,19 @@ def test_the_signal_share_tells_a_loud_label_from_a_decodable_whisper():
     whisper = np.concatenate([loud, 0.1 * np.eye(3)[labels]], 1)
     assert held_out_accuracy(whisper, labels) == 1.0
     assert signal_share(whisper, labels) < 0.001
+
+
+def test_the_signal_contrast_tells_a_loud_label_on_a_large_vector():
+    labels = np.repeat(np.arange(3), 20)
+    points = np.eye(3)[labels] * 5.0
+    assert signal_contrast(points, labels) == pytest.approx(np.sqrt(2 / 3))
+    assert signal_contrast(np.ones((60, 4)), labels) == 0.0
+    assert signal_contrast(np.zeros((60, 4)), labels) == 0.0
+    # The same classes on top of one vector 100 times their size: all of the variance between
+    # the episodes is the label's, and it is 1 % of the vector.
+    offset = np.concatenate([points, np.full((60, 1), 500.0)], 1)
+    assert signal_share(offset, labels) == pytest.approx(1.0)
+    assert signal_contrast(offset, labels) == pytest.approx(np.sqrt(2 / 3) * 5 / 500, rel=0.01)
 
 
 def test_at_the_first_tick_only_what_sees_the_image_names_the_pad(tmp_path, capsys):
@@ -196,6 +209,8 @@ def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
     assert report['episodes_scored']['cue'] == report['episodes_scored']['slot'] == 6
     assert report['signal_share']['cue']['chunk_memory_state'] == 0.0   # one point so far
     assert 0.0 < report['signal_share']['cue']['backbone_action_rows'] <= 1.0
+    assert report['signal_contrast']['cue']['chunk_memory_state'] == 0.0
+    assert 0.0 < report['signal_contrast']['cue']['backbone_action_rows'] < 1.0
     # 6 episodes hold a left block colour once only: too few to score it (2 of each needed).
     assert report['episodes_scored']['left_block'] == 3
     assert set(report['held_out_accuracy']['left_block'].values()) == {None}
