@@ -163,12 +163,7 @@ def signal_share(features: np.ndarray, labels: np.ndarray) -> float:
     """
     x = np.asarray(features, dtype=np.float64).reshape(len(labels), -1)
     total = x.var(0).sum()
-    if total <= 0:
-        return 0.0
-    mean = x.mean(0)
-    between = sum((labels == k).mean() * np.square(x[labels == k].mean(0) - mean).sum()
-                  for k in np.unique(labels))
-    return float(between / total)
+    return float(_between_class_variance(x, labels) / total) if total > 0 else 0.0
 
 
 def signal_contrast(features: np.ndarray, labels: np.ndarray) -> float:
@@ -183,12 +178,15 @@ def signal_contrast(features: np.ndarray, labels: np.ndarray) -> float:
     """
     x = np.asarray(features, dtype=np.float64).reshape(len(labels), -1)
     size = np.square(x).sum(1).mean()
-    if size <= 0:
-        return 0.0
+    return float(np.sqrt(_between_class_variance(x, labels) / size)) if size > 0 else 0.0
+
+
+def _between_class_variance(x: np.ndarray, labels: np.ndarray) -> float:
+    """(N, F) features -> the summed variance of the class means about the overall mean,
+    each class weighted by its share of the episodes."""
     mean = x.mean(0)
-    between = sum((labels == k).mean() * np.square(x[labels == k].mean(0) - mean).sum()
-                  for k in np.unique(labels))
-    return float(np.sqrt(between / size))
+    return float(sum((labels == k).mean() * np.square(x[labels == k].mean(0) - mean).sum()
+                     for k in np.unique(labels)))
 
 
 def fit_read_out(features: np.ndarray, labels: np.ndarray, classes: int,
