@@ -26,9 +26,8 @@ drops from one stage to the next, the label is lost there. How loud the label is
 decodable and still be a whisper the next layer does not hear; and ``signal_contrast``, how far
 apart the classes lie against the size of the feature vectors themselves (rows that are one
 large vector plus a sliver give every label a small contrast, whatever its share). The
-perturbations
-(sim/perturbation.py, as in the perturbed demos) make episodes of one answer differ, so a stage
-has to separate answers by more than the episode-to-episode variation.
+perturbations (sim/perturbation.py, as in the perturbed demos) make episodes of one answer
+differ, so a stage has to separate answers by more than the episode-to-episode variation.
 
 Last, the chunk itself: joint 0 (the base, which turns the arm to a pad or slot) at its end,
 per episode, for the same few noise seeds in every episode, and the share of its variance that

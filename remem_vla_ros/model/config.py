@@ -161,8 +161,10 @@ class ConnectorConfig:
     # the visual cue differs between classes by 0.3 % of the rows' norm at the chunk-memory
     # queries, the spatial start pad by 1.7 %. Per-token LayerNorm keeps the constant vector,
     # so the cue stays a sliver through the connector (1 % of the action head's condition,
-    # whose chunk then ignores it); standardising removes it (BENCHMARKS.md, twenty-fourth
-    # attempt).
+    # whose chunk then ignores it). Standardising removes the constant vector, yet in a trained
+    # policy the cue stayed 0.8 % of the condition and visual scored 7 % against 10 %: the
+    # statistics span whole episodes, over which the rows vary far more than between cues
+    # (BENCHMARKS.md, twenty-fourth attempt).
     input_norm: str = 'none'
 
     def __post_init__(self) -> None:
