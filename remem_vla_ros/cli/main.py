@@ -74,12 +74,18 @@ def _train(args: argparse.Namespace) -> int:
 def _task_options(args: argparse.Namespace, command: str) -> dict | None:
     """--task-option key=value items as a dict, checked against --task (a bad option fails
     before any work); None, after one line on stderr, if they are malformed or invalid."""
+    return _checked_options(args.task, args.task_option, args.seed, command)
+
+
+def _checked_options(task: str, items: list[str], seed: int, command: str) -> dict | None:
+    """key=value items as a dict, checked by building ``task``'s episode ``seed`` with them;
+    None, after one line on stderr, if they are malformed or invalid."""
     from remem_vla_ros.ros.parameters import ParameterError
     from remem_vla_ros.ros.sim_scene_node import parse_options
     from remem_vla_ros.sim.tasks import make_episode
     try:
-        options = parse_options(args.task_option)
-        make_episode(args.task, args.seed, **options)
+        options = parse_options(items)
+        make_episode(task, seed, **options)
     except (ParameterError, ValueError) as error:
         print(f'remem-vla {command}: {error}', file=sys.stderr)
         return None
@@ -331,9 +337,6 @@ def _eval(args: argparse.Namespace) -> int:
 def _ablation_task_options(args: argparse.Namespace) -> dict | None:
     """--task-option TASK:KEY=VALUE items as {task: {key: value}}, checked against the task
     and --tasks before any work; None, after one line on stderr, if one is bad."""
-    from remem_vla_ros.ros.parameters import ParameterError
-    from remem_vla_ros.ros.sim_scene_node import parse_options
-    from remem_vla_ros.sim.tasks import make_episode
     items: dict[str, list[str]] = {}
     for item in args.task_option:
         task, sep, option = item.partition(':')
@@ -342,13 +345,11 @@ def _ablation_task_options(args: argparse.Namespace) -> dict | None:
                   f'one of --tasks ({" ".join(args.tasks)})', file=sys.stderr)
             return None
         items.setdefault(task, []).append(option)
-    try:
-        options = {task: parse_options(given) for task, given in items.items()}
-        for task, given in options.items():
-            make_episode(task, 0, **given)
-    except (ParameterError, ValueError) as error:
-        print(f'remem-vla ablation: {error}', file=sys.stderr)
-        return None
+    options = {}
+    for task, given in items.items():
+        options[task] = _checked_options(task, given, 0, 'ablation')
+        if options[task] is None:
+            return None
     return options
 
 
