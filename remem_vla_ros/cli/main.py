@@ -762,7 +762,9 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument('--backbone-steps', type=int, default=PretrainConfig().steps,
                           help='self-supervised pretraining steps of the frozen tiny backbone, '
                                f'shared by all variants ({PretrainConfig().steps}; 0 = the '
-                               'seeded random init)')
+                               'seeded random init, or the model.backbone.pretrained training '
+                               'option\'s); its shape is the training options\', e.g. '
+                               'model.backbone.width=128 with model.memory.width=128')
     ablation.add_argument('--train-option', action='append', default=[], metavar='KEY=VALUE',
                           help='extra training override for every variant, repeatable')
     ablation.add_argument('--execute-ticks', type=int, metavar='N',

@@ -129,18 +129,47 @@ def convert(out: Path, tasks: list[str], progress: bool,
     return dataset
 
 
-def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool) -> Path | None:
-    """OUT/backbone, pretrained once for every variant; None for the seeded init (steps 0)."""
+# What a pretrained tiny backbone's weights depend on (not its dtype or prompt cache).
+_BACKBONE_SHAPE = ('kind', 'width', 'layers', 'vision_layers', 'heads', 'patch_size',
+                   'max_instruction_bytes', 'seed')
+
+
+def _check_backbone_options(backbone_steps: int, overrides: list[str]) -> None:
+    """One backbone: the script's pretrained one or a named one, found out before the demos."""
+    if backbone_steps and any(o.startswith('model.backbone.pretrained=') for o in overrides):
+        raise ValueError('--backbone-steps > 0 pretrains OUT/backbone, and a '
+                         'model.backbone.pretrained training option names another: drop one '
+                         '(--backbone-steps 0 trains on the named backbone)')
+
+
+def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool,
+                      train_overrides: list[str] = ()) -> Path | None:
+    """OUT/backbone, pretrained once for every variant; None for the seeded init (steps 0).
+
+    The backbone is the one the training options ask for (``model.backbone.width=128`` with
+    ``model.memory.width=128`` pretrains a 128-wide one), so the variants can load it.
+    """
     if steps == 0:
         return None
-    from remem_vla_ros.model.config import preset
     from remem_vla_ros.training.backbone_pretraining import RECIPE_FILE, pretrain
+    from remem_vla_ros.training.config import load_train_config
     from remem_vla_ros.training.pretrain_config import PretrainConfig
+    policy_config = load_train_config(None, [*TRAIN_RECIPE, *train_overrides]).policy_config()
+    wanted = {k: v for k, v in dataclasses.asdict(policy_config.backbone).items()
+              if k in _BACKBONE_SHAPE}
     path = out / 'backbone'
-    if not (path / RECIPE_FILE).is_file():
+    if (path / RECIPE_FILE).is_file():
+        recorded = json.loads((path / RECIPE_FILE).read_text())['backbone']
+        differ = [k for k in _BACKBONE_SHAPE if recorded.get(k) != wanted[k]]
+        if differ:
+            raise ValueError(f'{path} was pretrained with another backbone config ('
+                             + ', '.join(f'{k}: {recorded.get(k)!r} there, {wanted[k]!r} now'
+                                         for k in differ)
+                             + '): use another --out, or the options it was run with')
+    else:
         if path.exists():                    # interrupted: start it over
             shutil.rmtree(path)
-        pretrain(dataset, path, preset('tiny'), PretrainConfig(steps=steps), progress)
+        pretrain(dataset, path, policy_config, PretrainConfig(steps=steps), progress)
     return path
 
 
@@ -302,10 +331,11 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         raise ValueError(f'unknown variant(s) {unknown}; known: {list(VARIANTS)}')
     if ddim_steps is not None:
         _check_ddim_steps(ddim_steps, variants, train_overrides)
+    _check_backbone_options(backbone_steps, train_overrides)
     started = time.monotonic()
     record(out, tasks, demos, progress, perturbation, image_format, balanced, task_options)
     dataset = convert(out, tasks, progress, image_format)
-    backbone = pretrain_backbone(out, dataset, backbone_steps, progress)
+    backbone = pretrain_backbone(out, dataset, backbone_steps, progress, train_overrides)
     if backbone is not None:
         train_overrides = [f'model.backbone.pretrained={backbone}', *train_overrides]
     results: dict[str, dict[str, dict]] = {'fast': {}, 'ros': {}}

@@ -179,3 +179,26 @@ def test_every_variant_is_a_valid_training_override():
     pop5 = load_train_config(None, ['dataset=d', 'out=o', *_variant_options(
         'dual-pop5')]).policy_config()
     assert pop5.image_head.enabled and pop5.image_head.loss_weight == 5.0
+
+
+def test_the_pretrained_backbone_is_the_one_the_training_options_ask_for(tmp_path):
+    from fake_dataset import write_dataset
+
+    from remem_vla_ros.experiments.ablation import pretrain_backbone
+    dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5), size=32)
+    wide = ['model.backbone.width=32', 'model.memory.width=32']
+    path = pretrain_backbone(tmp_path / 'x', dataset, 2, False, wide)
+    assert json.loads((path / 'pretrain.json').read_text())['backbone']['width'] == 32
+    written = (path / 'backbone.safetensors').stat().st_mtime_ns
+    assert pretrain_backbone(tmp_path / 'x', dataset, 2, False, wide) == path    # reused
+    # The same OUT asked for the preset's width is refused, not loaded into a misfit.
+    with pytest.raises(ValueError, match='width: 32 there, 64 now'):
+        pretrain_backbone(tmp_path / 'x', dataset, 2, False, [])
+    assert (path / 'backbone.safetensors').stat().st_mtime_ns == written
+
+
+def test_a_named_backbone_with_backbone_steps_is_refused_before_the_demos(tmp_path, capsys):
+    assert main(['ablation', '--out', str(tmp_path / 'y'), '--backbone-steps', '5',
+                 '--train-option', 'model.backbone.pretrained=/somewhere', '--no-progress']) == 1
+    assert 'drop one (--backbone-steps 0 trains on the named backbone)' in capsys.readouterr().err
+    assert not (tmp_path / 'y/bags').exists()
