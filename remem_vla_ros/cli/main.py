@@ -427,6 +427,13 @@ def _probe(args: argparse.Namespace) -> int:
         return 2
     if not _execute_ticks_valid(args, 'probe') or not _ddim_steps_valid(args, 'probe'):
         return 2
+    if args.task_option and args.decision_tick is None:
+        print('remem-vla probe: --task-option is for the read-out probe: give --decision-tick T',
+              file=sys.stderr)
+        return 2
+    options = _checked_options(args.task, args.task_option, args.seed, 'probe')
+    if options is None:
+        return 2
     try:
         if args.decision_tick is None:
             report = probe(args.checkpoint, args.seed, args.draws)
@@ -436,7 +443,8 @@ def _probe(args: argparse.Namespace) -> int:
                                    closed_loop=args.closed_loop,
                                    closed_loop_seed=args.closed_loop_seed,
                                    execute_ticks=args.execute_ticks,
-                                   ddim_steps=args.ddim_steps or 0, task=args.task)
+                                   ddim_steps=args.ddim_steps or 0, task=args.task,
+                                   options=options)
     except (CheckpointError, ValueError) as error:
         print(f'remem-vla probe: {error}', file=sys.stderr)
         return 1
@@ -857,6 +865,10 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--closed-loop-seed', type=int, default=100_000, metavar='S',
                        help='their first seed (100000, the evaluation\'s)')
     add_control_options(probe, '--closed-loop: ')
+    probe.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
+                       help='a task option every probe episode is played with, repeatable, '
+                            'e.g. cue_s=10 (visual: the light on through the decision); not the '
+                            'ones the probe balances (spatial start_pad; visual cue, order)')
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')
     probe.set_defaults(func=_probe)
 

@@ -68,6 +68,7 @@ class ProbedTask:
     task: str
     labels: tuple[str, ...]
     values: tuple[tuple[str, ...], ...]      # per label, its values (the read-out's classes)
+    balanced: tuple[str, ...]                # the task options ``episode`` sets
 
     def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
         """The ``index``-th probe episode: its seed and the task options it is forced to, in
@@ -102,11 +103,11 @@ class ProbedTask:
 
 
 PROBED = {
-    'spatial': ProbedTask('spatial', ('start_pad',), (PADS,)),            # decision: tick 135
+    'spatial': ProbedTask('spatial', ('start_pad',), (PADS,), ('start_pad',)),   # tick 135
     # The left block's colour: with the cue it names the slot (the two others follow from it
     # and the order's remaining colour), and only the frame shows it.
     'visual': ProbedTask('visual', ('cue', 'left_block', 'slot'),
-                         (tuple(COLORS), tuple(COLORS), SLOTS)),                 # tick 47
+                         (tuple(COLORS), tuple(COLORS), SLOTS), ('cue', 'order')),  # 47
 }
 
 
@@ -304,13 +305,17 @@ def _teacher_frames(task: str, seed: int, options: dict[str, str], ticks: int, p
 def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: int = 100_000,
                   progress: bool = True, closed_loop: int = 0,
                   closed_loop_seed: int = 100_000, execute_ticks: int | None = None,
-                  ddim_steps: int = 0, task: str = 'spatial') -> dict[str, Any]:
+                  ddim_steps: int = 0, task: str = 'spatial',
+                  options: dict[str, Any] | None = None) -> dict[str, Any]:
     """Per label and stage, the held-out accuracy of naming the label at ``tick``; with
     ``closed_loop`` > 0, the same stages in that many closed-loop episodes (seeds from
     ``closed_loop_seed``; ``execute_ticks`` and ``ddim_steps`` as ``remem-vla eval`` takes them,
     0 DDIM steps: the checkpoint's) against the teacher-forced ones.
 
-    :param task: one of ``PROBED``; ``per_answer`` episodes of each answer."""
+    :param task: one of ``PROBED``; ``per_answer`` episodes of each answer.
+    :param options: task options every episode is played with, teacher-forced and closed
+        loop (visual ``{'cue_s': 10.0}``: the light on through the decision), other than the
+        ones the probe balances its labels with."""
     import torch
     from tqdm import tqdm
 
@@ -321,6 +326,11 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     if task not in PROBED:
         raise ValueError(f'the read-out probe knows the tasks {", ".join(PROBED)}, not {task!r}')
     probed = PROBED[task]
+    task_options = dict(options or {})           # ``options`` names each episode's below
+    forced = sorted(set(task_options) & set(probed.balanced))
+    if forced:
+        raise ValueError(f'the probe sets {task}\'s {", ".join(probed.balanced)} itself, '
+                         f'to balance its labels: drop the task option(s) {", ".join(forced)}')
     if tick < 0 or per_answer < 2:
         raise ValueError(f'need tick >= 0 and at least 2 episodes per answer, got tick {tick}, '
                          f'{per_answer} per answer')
@@ -333,7 +343,8 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     # Every episode has its own seed, so its own perturbations: episodes of one fold (one
     # per answer) sharing their draws would let the read-out compare answers at equal
     # perturbation.
-    episodes = [probed.episode(i, seed) for i in range(3 * per_answer)]
+    episodes = [(s, {**task_options, **o})
+                for s, o in (probed.episode(i, seed) for i in range(3 * per_answer))]
     images, states, instructions = [], [], []
     for episode_seed, options in tqdm(episodes, desc='expert episodes', disable=not progress):
         i, s, text = _teacher_frames(task, episode_seed, options, tick, Perturbation(),
@@ -369,7 +380,8 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
         torch.Generator().manual_seed(d))[0, -1, 0]) for d in range(NOISE_DRAWS)]
         for i in range(len(episodes))])
     target = probed.labels[-1]
-    report = {'checkpoint': str(checkpoint), 'task': task, 'tick': tick,
+    report = {'checkpoint': str(checkpoint), 'task': task, 'options': task_options,
+              'tick': tick,
               'time_s': round(tick / info.fps, 2),
               'episodes': len(episodes), 'seeds': [seed, seed + len(episodes) - 1],
               'chance': round(1 / 3, 3),
@@ -390,7 +402,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     if closed_loop:
         report['closed_loop'] = _closed_loop(runner, task, tick, closed_loop_seed, closed_loop,
                                              execute_ticks, stages, labels, kinematics,
-                                             progress)
+                                             progress, task_options)
     return report
 
 
@@ -450,8 +462,8 @@ class _TickRecorder:
 
 def _closed_loop(runner, task: str, tick: int, seed: int, episodes: int,
                  execute_ticks: int | None, teacher: dict[str, np.ndarray],
-                 teacher_labels: dict[str, np.ndarray], kinematics, progress: bool
-                 ) -> dict[str, Any]:
+                 teacher_labels: dict[str, np.ndarray], kinematics, progress: bool,
+                 options: dict[str, Any]) -> dict[str, Any]:
     """The stages at ``tick`` of closed-loop episodes against the teacher-forced ones."""
     from tqdm import tqdm
 
@@ -462,14 +474,14 @@ def _closed_loop(runner, task: str, tick: int, seed: int, episodes: int,
     infos, outcomes = [], []
     for episode_seed in tqdm(range(seed, seed + episodes), desc='closed-loop episodes',
                              disable=not progress):
-        outcome = run_episode(task, episode_seed, 'checkpoint', runner=recorder,
+        outcome = run_episode(task, episode_seed, 'checkpoint', options, runner=recorder,
                               kinematics=kinematics, execute_ticks=execute_ticks)
         if recorder.fed is None:
             raise ValueError(f'closed-loop episode {episode_seed} ended ({outcome.duration_s:.1f}'
                              f' s) before tick {tick}')
         images, state, memory = recorder.fed
         rows.append(_stages(runner.policy, runner.observation(images, state), memory)[1])
-        infos.append(_episode_info(task, episode_seed, {}))
+        infos.append(_episode_info(task, episode_seed, options))
         outcomes.append({'seed': episode_seed,
                          **PROBED[task].label_values(infos[-1]),
                          'success': bool(outcome.success), 'cause': str(outcome.cause)})

@@ -223,3 +223,44 @@ def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
     # The first-frame probe renders spatial pads only.
     assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'visual']) == 2
     assert 'give --decision-tick T' in capsys.readouterr().err
+
+
+def test_task_options_reach_every_probe_episode_teacher_forced_and_closed_loop(tmp_path,
+                                                                               monkeypatch):
+    import remem_vla_ros.experiments.readout_probe as readout
+    import remem_vla_ros.sim.evaluation as evaluation
+    played = {'teacher': [], 'closed': []}
+    teacher_frames, run_episode = readout._teacher_frames, evaluation.run_episode
+
+    def teacher(task, seed, options, *args):
+        played['teacher'].append(dict(options))
+        return teacher_frames(task, seed, options, *args)
+
+    def closed(task, seed, policy, options=None, **kwargs):
+        if policy == 'checkpoint':          # the teacher-forced frames are the expert's
+            played['closed'].append(dict(options or {}))
+        return run_episode(task, seed, policy, options, **kwargs)
+    monkeypatch.setattr(readout, '_teacher_frames', teacher)
+    monkeypatch.setattr(evaluation, 'run_episode', closed)
+    report = readout_probe(str(tiny_checkpoint(tmp_path / 'ckpt')), tick=2, per_answer=2,
+                           task='visual', progress=False, closed_loop=1, execute_ticks=15,
+                           options={'cue_s': 10.0})
+    assert report['options'] == {'cue_s': 10.0}
+    # The probe's own cue and order stay balanced; the option is added to every episode.
+    assert [o['cue_s'] for o in played['teacher']] == [10.0] * 6
+    assert {o['cue'] for o in played['teacher']} == set(COLORS)
+    assert played['closed'] == [{'cue_s': 10.0}]
+
+
+def test_task_options_the_probe_balances_or_without_a_decision_tick_are_refused(tmp_path,
+                                                                                capsys):
+    checkpoint = str(tiny_checkpoint(tmp_path / 'ckpt'))
+    assert main(['probe', '--checkpoint', checkpoint, '--task', 'visual', '--decision-tick',
+                 '2', '--task-option', 'cue=red', '--no-progress']) == 1
+    assert "sets visual's cue, order itself, to balance its labels: drop the task option(s) " \
+        'cue' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', checkpoint, '--task-option', 'cue_s=10']) == 2
+    assert '--task-option is for the read-out probe' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', checkpoint, '--task', 'visual', '--decision-tick',
+                 '2', '--task-option', 'cue_s=99']) == 2
+    assert 'task option cue_s must be in [0.2, 10], got 99.0' in capsys.readouterr().err
