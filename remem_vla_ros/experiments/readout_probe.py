@@ -326,7 +326,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     if task not in PROBED:
         raise ValueError(f'the read-out probe knows the tasks {", ".join(PROBED)}, not {task!r}')
     probed = PROBED[task]
-    task_options = dict(options or {})           # ``options`` names each episode's below
+    task_options = dict(options or {})
     forced = sorted(set(task_options) & set(probed.balanced))
     if forced:
         raise ValueError(f'the probe sets {task}\'s {", ".join(probed.balanced)} itself, '
@@ -346,8 +346,9 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     episodes = [(s, {**task_options, **o})
                 for s, o in (probed.episode(i, seed) for i in range(3 * per_answer))]
     images, states, instructions = [], [], []
-    for episode_seed, options in tqdm(episodes, desc='expert episodes', disable=not progress):
-        i, s, text = _teacher_frames(task, episode_seed, options, tick, Perturbation(),
+    for episode_seed, episode_options in tqdm(episodes, desc='expert episodes',
+                                              disable=not progress):
+        i, s, text = _teacher_frames(task, episode_seed, episode_options, tick, Perturbation(),
                                      kinematics, config.image_size, config.camera_names)
         images.append(i)
         states.append(s)
