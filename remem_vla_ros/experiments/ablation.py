@@ -25,7 +25,7 @@ import platform
 import shutil
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT
 
@@ -143,7 +143,7 @@ def _check_backbone_options(backbone_steps: int, overrides: list[str]) -> None:
 
 
 def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool,
-                      train_overrides: list[str] = ()) -> Path | None:
+                      train_overrides: Sequence[str] = ()) -> Path | None:
     """OUT/backbone, pretrained once for every variant; None for the seeded init (steps 0).
 
     The backbone is the one the training options ask for (``model.backbone.width=128`` with

@@ -6,9 +6,11 @@ redoing."""
 import json
 
 import pytest
+from fake_dataset import write_dataset
 
 from remem_vla_ros.cli.main import main
 from remem_vla_ros.data.dataset import LeRobotDataset
+from remem_vla_ros.experiments.ablation import pretrain_backbone
 
 
 def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
@@ -182,9 +184,6 @@ def test_every_variant_is_a_valid_training_override():
 
 
 def test_the_pretrained_backbone_is_the_one_the_training_options_ask_for(tmp_path):
-    from fake_dataset import write_dataset
-
-    from remem_vla_ros.experiments.ablation import pretrain_backbone
     dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5), size=32)
     wide = ['model.backbone.width=32', 'model.memory.width=32']
     path = pretrain_backbone(tmp_path / 'x', dataset, 2, False, wide)
