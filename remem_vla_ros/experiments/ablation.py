@@ -129,11 +129,6 @@ def convert(out: Path, tasks: list[str], progress: bool,
     return dataset
 
 
-# What a pretrained tiny backbone's weights depend on (not its dtype or prompt cache).
-_BACKBONE_SHAPE = ('kind', 'width', 'layers', 'vision_layers', 'heads', 'patch_size',
-                   'max_instruction_bytes', 'seed')
-
-
 def _check_backbone_options(backbone_steps: int, overrides: list[str]) -> None:
     """One backbone: the script's pretrained one or a named one, found out before the demos."""
     if backbone_steps and any(o.startswith('model.backbone.pretrained=') for o in overrides):
@@ -155,12 +150,11 @@ def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool,
     from remem_vla_ros.training.config import load_train_config
     from remem_vla_ros.training.pretrain_config import PretrainConfig
     policy_config = load_train_config(None, [*TRAIN_RECIPE, *train_overrides]).policy_config()
-    wanted = {k: v for k, v in dataclasses.asdict(policy_config.backbone).items()
-              if k in _BACKBONE_SHAPE}
+    wanted = policy_config.backbone.weight_fields()
     path = out / 'backbone'
     if (path / RECIPE_FILE).is_file():
         recorded = json.loads((path / RECIPE_FILE).read_text())['backbone']
-        differ = [k for k in _BACKBONE_SHAPE if recorded.get(k) != wanted[k]]
+        differ = [k for k in wanted if recorded.get(k) != wanted[k]]
         if differ:
             raise ValueError(f'{path} was pretrained with another backbone config ('
                              + ', '.join(f'{k}: {recorded.get(k)!r} there, {wanted[k]!r} now'

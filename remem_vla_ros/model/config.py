@@ -13,7 +13,7 @@ import difflib
 import hashlib
 import json
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 LEVELS = ('none', 'frame', 'chunk', 'dual')
 PROPAGATIONS = ('ema_state', 'ema_anchor')
@@ -53,6 +53,17 @@ class BackboneConfig:
     # The prompt does not depend on anything learnable, so it runs under no_grad into a KV cache
     # and only the query block runs with gradients (exact; see backbones/).
     prompt_cache: bool = True
+    # The fields a tiny backbone's weights and features do not depend on: where the weights are
+    # read from, the dtype and the prompt shortcut (exact). Every other field, a new one too,
+    # counts as making them: a pretrained backbone is reused only where all of those agree.
+    NOT_IN_WEIGHTS: ClassVar[tuple[str, ...]] = ('pretrained', 'random_shape', 'dtype',
+                                                 'prompt_cache')
+
+    def weight_fields(self) -> dict[str, Any]:
+        """The fields a pretrained tiny backbone's weights and features depend on, with their
+        values (test_backbones checks each one kept changes them and each one left out not)."""
+        return {k: v for k, v in dataclasses.asdict(self).items()
+                if k not in self.NOT_IN_WEIGHTS}
 
     def __post_init__(self) -> None:
         _check(self.kind in BACKBONE_KINDS,

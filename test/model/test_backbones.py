@@ -123,3 +123,33 @@ def test_qwen_loads_a_local_pretrained_directory(tmp_path):
                                source(images, ['pick'], queries), rtol=0, atol=0)
     with pytest.raises(ValueError, match='at least 65536 pixels'):
         loaded(images[:, :, :64, :64], ['pick'], queries)
+
+
+def test_the_tiny_backbones_weight_fields_are_what_its_features_depend_on():
+    """What the ablation compares before it reuses a pretrained backbone: the fields left out
+    leave the seeded weights and the features as they are, and each one kept changes them."""
+    import dataclasses
+    c = small_config('tiny', image_size=64)
+    batch = fake_batch(c)
+
+    def function(config):
+        backbone = build_backbone(config, len(c.camera_names), c.image_size)
+        queries = torch.randn(3, 5, config.width, generator=torch.Generator().manual_seed(0))
+        return backbone.state_dict(), backbone(batch['images'], batch['instructions'], queries)
+
+    def same(a, b):
+        (wa, fa), (wb, fb) = a, b
+        return (wa.keys() == wb.keys() and fa.shape == fb.shape and torch.equal(fa, fb)
+                and all(wa[k].shape == wb[k].shape and torch.equal(wa[k], wb[k]) for k in wa))
+    base = c.backbone
+    reference = function(base)
+    for name, value in (('dtype', 'float32'), ('prompt_cache', not base.prompt_cache),
+                        ('random_shape', '2b' if base.random_shape == 'tiny' else 'tiny')):
+        assert name not in base.weight_fields()
+        assert same(function(dataclasses.replace(base, **{name: value})), reference), name
+    for name, value in (('width', 2 * base.width), ('layers', base.layers + 1),
+                        ('vision_layers', base.vision_layers + 1), ('heads', 2 * base.heads),
+                        ('patch_size', base.patch_size // 2), ('seed', base.seed + 1),
+                        ('max_instruction_bytes', base.max_instruction_bytes + 8)):
+        assert name in base.weight_fields()
+        assert not same(function(dataclasses.replace(base, **{name: value})), reference), name
