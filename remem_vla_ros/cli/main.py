@@ -461,11 +461,15 @@ def _open_loop(args: argparse.Namespace) -> int:
     from remem_vla_ros.experiments.open_loop import open_loop, plot_open_loop
     from remem_vla_ros.inference.runner import PolicyRunner
     from remem_vla_ros.model.checkpoint import CheckpointError
+    if not _ddim_steps_valid(args, 'open-loop'):
+        return 1
     try:
         dataset = LeRobotDataset(args.dataset)
-        runner = PolicyRunner(args.checkpoint)
+        runner = PolicyRunner(args.checkpoint, ddim_steps=args.ddim_steps or 0)
         report, ticks = open_loop(runner, dataset, args.episodes, args.rows,
-                                  progress=not args.no_progress)
+                                  progress=not args.no_progress,
+                                  ticks=tuple(args.ticks) if args.ticks else None,
+                                  hit_radius_m=args.hit_radius / 100)
     except (CheckpointError, DatasetError, ValueError) as error:
         print(f'remem-vla open-loop: {error}', file=sys.stderr)
         return 1
@@ -474,7 +478,8 @@ def _open_loop(args: argparse.Namespace) -> int:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps({'checkpoint': args.checkpoint, 'dataset': args.dataset,
-                                    **report}, indent=2) + '\n')
+                                    'ddim_steps': runner.ddim_steps, **report}, indent=2)
+                        + '\n')
         plot_open_loop(ticks, dataset.fps, path.with_suffix('.png'))
     return 0
 
@@ -872,16 +877,17 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')
     probe.set_defaults(func=_probe)
 
-    from remem_vla_ros.experiments.open_loop import ROWS
+    from remem_vla_ros.experiments.open_loop import HIT_RADIUS_M, ROWS
     loop = sub.add_parser(
         'open-loop', help='how far the chunks are from recorded demos, the demo driving',
         description='Feed recorded episodes to the policy frame by frame (images and state; '
                     'memory follows the demo as in training) and compare each tick\'s chunk '
                     'with what the demo did next: per chunk row k (k + 1 frames ahead), the '
                     'fingertip distance (forward kinematics) to the demo\'s action at that '
-                    'frame, mean / p90 / max in cm, and the gripper rows\' agreement. Prints '
-                    'the rows as JSON. Closed loop adds recovery from the policy\'s own errors; '
-                    'this measures prediction alone (a grasp needs the tip within 3 cm).')
+                    'frame, mean / p90 / max in cm, the share within --hit-radius, and the '
+                    'gripper rows\' agreement. Prints the rows as JSON. Closed loop adds '
+                    'recovery from the policy\'s own errors; this measures prediction alone '
+                    '(a grasp needs the tip within 3 cm).')
     loop.add_argument('--checkpoint', required=True, help='checkpoint directory')
     loop.add_argument('--dataset', required=True, help='LeRobot v3.0 dataset (e.g. the '
                       'training set)')
@@ -889,6 +895,15 @@ def build_parser() -> argparse.ArgumentParser:
                       help='episode indices (0 1)')
     loop.add_argument('--rows', type=int, nargs='+', default=list(ROWS), metavar='K',
                       help='chunk rows to report (' + ' '.join(map(str, ROWS)) + ')')
+    loop.add_argument('--ticks', type=int, nargs=2, metavar=('FIRST', 'LAST'),
+                      help='summarise only these ticks of each episode, both included (e.g. '
+                      'visual: 35 47, at rest before the move; with --rows 29 this asks '
+                      'whether the chunk already heads for the right block); default: all')
+    loop.add_argument('--hit-radius', type=float, default=100 * HIT_RADIUS_M, metavar='CM',
+                      help='hit_share counts the ticks whose tip error is below this '
+                      f'({100 * HIT_RADIUS_M:g}, the grasp tolerance)')
+    loop.add_argument('--ddim-steps', type=int, metavar='N', help='DDIM steps per chunk '
+                      '(default: the checkpoint\'s; the ablation evaluates with 5)')
     loop.add_argument('--json', metavar='FILE', help='write the full report (per episode) '
                       'here and a plot of the error per tick beside it (.png)')
     loop.add_argument('--no-progress', action='store_true', help='no progress bar')

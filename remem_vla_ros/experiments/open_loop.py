@@ -10,7 +10,10 @@ ahead), the distance between the fingertip positions (forward kinematics of the 
 the chunk and of the demo's action at that frame, and whether the gripper rows agree.
 
 A grasp in the simulated tasks needs the tip within 3 cm of the block: rows that miss by more
-on their own training demos cannot succeed in closed loop either.
+on their own training demos cannot succeed in closed loop either. ``hit_share`` is the share of
+ticks within that radius. A tick window narrows the summary to one phase of the episodes: in the
+visual task, ticks 35-47 (at rest, before the move) with row 29 (3 s ahead, at the chosen block)
+ask whether the policy has picked the right block while it still waits.
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ from typing import Any, Iterable
 import numpy as np
 
 ROWS = (0, 4, 9, 14, 29)        # chunk rows reported: 0.1, 0.5, 1, 1.5 and 3 s ahead
+HIT_RADIUS_M = 0.03             # the grasp tolerance of the simulated tasks
 
 
 def fingertips(kinematics, joints: np.ndarray) -> np.ndarray:
@@ -56,42 +60,68 @@ def episode_errors(runner, frames: list, rows: Iterable[int], kinematics
 
 
 def open_loop(runner, dataset, episodes: list[int], rows: Iterable[int] = ROWS,
-              progress: bool = True) -> tuple[dict[str, Any], dict[str, dict[str, list]]]:
-    """The report: per row, the tip error's mean / p90 / max in cm and the gripper agreement,
-    over all ticks of ``episodes`` and per episode; and the per-tick errors for plotting
-    ({episode: {row: [m per tick]}}, what plot_open_loop draws)."""
+              progress: bool = True, ticks: tuple[int, int] | None = None,
+              hit_radius_m: float = HIT_RADIUS_M
+              ) -> tuple[dict[str, Any], dict[str, dict[str, list]]]:
+    """The report: per row, the tip error's mean / p90 / max in cm, the share of ticks within
+    ``hit_radius_m`` and the gripper agreement, over the ticks of ``episodes`` and per
+    episode; and the per-tick errors for plotting ({episode: {row: [m per tick]}}, what
+    plot_open_loop draws: always every tick).
+
+    :param ticks: (first, last) tick, both included, that the summaries cover (default: all).
+    """
     from tqdm import tqdm
 
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
     kinematics = UR5Kinematics()
+    rows = list(rows)
+    if ticks is not None and not 0 <= ticks[0] <= ticks[1]:
+        raise ValueError(f'the tick window must be FIRST LAST with 0 <= FIRST <= LAST, got '
+                         f'{ticks[0]} {ticks[1]}')
+    if not hit_radius_m > 0:
+        raise ValueError(f'the hit radius must be > 0, got {100 * hit_radius_m:g} cm')
     for e in episodes:
         if not 0 <= e < dataset.num_episodes:
             raise ValueError(f'episode {e} is not in the dataset (it has '
                              f'{dataset.num_episodes})')
+    if ticks is not None and all(dataset.episode_length(e) <= ticks[0] for e in episodes):
+        raise ValueError(f'no tick of the episodes lies in the window {ticks[0]} {ticks[1]} '
+                         f'(the longest has {max(map(dataset.episode_length, episodes))} ticks)')
     per_episode = {}
     for e in tqdm(episodes, desc='open loop', disable=not progress):
         per_episode[e] = episode_errors(runner, list(dataset.frames(e)), rows, kinematics)
+
+    window = slice(None) if ticks is None else slice(ticks[0], ticks[1] + 1)
+    in_window = {e: {k: {name: values[window] for name, values in v.items()}
+                     for k, v in per_episode[e].items() if len(v['tip_error_m'][window])}
+                 for e in episodes}
+    if not any(in_window.values()):     # the window lies in the last rows' blind ends
+        raise ValueError(f'no tick in the window {ticks[0]} {ticks[1]} has the rows {rows} '
+                         'inside its episode')
 
     def summary(errors: np.ndarray, agrees: np.ndarray) -> dict[str, float]:
         cm = 100 * errors
         return {'tip_error_cm_mean': round(float(cm.mean()), 2),
                 'tip_error_cm_p90': round(float(np.percentile(cm, 90)), 2),
                 'tip_error_cm_max': round(float(cm.max()), 2),
+                'hit_share': round(float((errors < hit_radius_m).mean()), 3),
                 'gripper_agreement': round(float(agrees.mean()), 3), 'ticks': int(len(cm))}
 
-    report: dict[str, Any] = {'episodes': list(episodes), 'rows': {}, 'per_episode': {}}
+    report: dict[str, Any] = {'episodes': list(episodes), 'hit_radius_cm': 100 * hit_radius_m,
+                              'ticks': list(ticks) if ticks else None,
+                              'rows': {}, 'per_episode': {}}
     for k in rows:
-        parts = [per_episode[e][k] for e in episodes if k in per_episode[e]]
+        parts = [in_window[e][k] for e in episodes if k in in_window[e]]
         if parts:
             report['rows'][str(k)] = summary(np.concatenate([p['tip_error_m'] for p in parts]),
                                              np.concatenate([p['gripper_agrees']
                                                              for p in parts]))
     for e in episodes:
         report['per_episode'][str(e)] = {str(k): summary(v['tip_error_m'], v['gripper_agrees'])
-                                         for k, v in per_episode[e].items()}
-    ticks = {str(e): {str(k): v['tip_error_m'].tolist() for k, v in per_episode[e].items()}
-             for e in episodes}
-    return report, ticks
+                                         for k, v in in_window[e].items()}
+    every_tick = {str(e): {str(k): v['tip_error_m'].tolist() for k, v in per_episode[e].items()}
+                  for e in episodes}
+    return report, every_tick
 
 
 def plot_open_loop(ticks: dict[str, dict[str, list]], fps: float, path: Path) -> None:

@@ -64,6 +64,17 @@ def test_the_demo_itself_scores_zero_and_a_known_offset_its_distance(demo_datase
     assert turned['rows']['0']['tip_error_cm_mean'] == pytest.approx(expected_cm.mean(),
                                                                      abs=0.01)
     assert turned['rows']['0']['gripper_agreement'] == 0.0
+    # A tick window summarises those ticks alone; hit_share counts the ticks within the radius
+    # (1 mm beyond every error of the window: all; 1 mm short of every one: none).
+    in_window = expected_cm[5:10]
+    for radius_cm, share in ((in_window.max() + 0.1, 1.0), (in_window.min() - 0.1, 0.0)):
+        window, _ = open_loop(_Replay(flipped, offset), dataset, [0], rows=(0,),
+                              progress=False, ticks=(5, 9), hit_radius_m=radius_cm / 100)
+        assert window['rows']['0']['ticks'] == 5 == window['per_episode']['0']['0']['ticks']
+        assert window['rows']['0']['tip_error_cm_mean'] == pytest.approx(in_window.mean(),
+                                                                         abs=0.01)
+        assert window['rows']['0']['hit_share'] == share
+    assert exact['rows']['0']['hit_share'] == 1.0
 
 
 def test_the_cli_reports_a_checkpoint_and_writes_the_report_and_plot(demo_dataset, tmp_path,
@@ -71,19 +82,26 @@ def test_the_cli_reports_a_checkpoint_and_writes_the_report_and_plot(demo_datase
     checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
     out = tmp_path / 'report.json'
     assert main(['open-loop', '--checkpoint', str(checkpoint), '--dataset', str(demo_dataset),
-                 '--episodes', '0', '--rows', '0', '29', '--json', str(out),
-                 '--no-progress']) == 0
+                 '--episodes', '0', '--rows', '0', '29', '--ticks', '2', '6',
+                 '--ddim-steps', '3', '--json', str(out), '--no-progress']) == 0
     rows = json.loads(capsys.readouterr().out)
     assert set(rows) == {'0', '29'} and rows['0']['tip_error_cm_mean'] > 0
     report = json.loads(out.read_text())
     assert report['per_episode']['0']['29']['ticks'] == rows['29']['ticks']
+    assert 0 <= rows['29']['hit_share'] <= 1 and report['hit_radius_cm'] == 3.0
+    assert rows['0']['ticks'] == 5 and report['ticks'] == [2, 6]
+    assert report['ddim_steps'] == 3
     assert out.with_suffix('.png').stat().st_size > 0
 
 
 @pytest.mark.parametrize('flags, message', [
     (['--episodes', '5'], 'episode 5 is not in the dataset (it has 1)'),
     (['--rows', '30'], "row 30 is past the checkpoint's chunk of 30"),
-    (['--dataset', '/nonexistent'], 'is not a LeRobot dataset')])
+    (['--dataset', '/nonexistent'], 'is not a LeRobot dataset'),
+    (['--ticks', '10', '5'], 'the tick window must be FIRST LAST with 0 <= FIRST <= LAST'),
+    (['--ticks', '100000', '100010'], 'no tick of the episodes lies in the window'),
+    (['--hit-radius', '0'], 'the hit radius must be > 0'),
+    (['--ddim-steps', '100000'], '--ddim-steps must be in [1, ')])
 def test_bad_open_loop_arguments_are_clear_errors(demo_dataset, tmp_path, capsys, flags,
                                                   message):
     checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
