@@ -61,3 +61,22 @@ def test_the_committed_checkpoint_heads_for_the_block_on_every_pad():
         chunk = runner.infer(scene.frames(), np.append(HOME, 0.0)).chunk
         expert = expert_joint0(100_000, pad, end / runner.info.fps)
         assert abs(chunk[end, 0] - expert) < 0.05, (pad, chunk[end, 0], expert)
+
+
+VISUAL_CHECKPOINT = ROOT / 'checkpoints' / 'tiny-memory-visual'
+
+
+def test_the_committed_visual_checkpoint_touches_the_cued_block_after_the_light_is_off():
+    """Three closed-loop fast-mode episodes, one per cue colour (green, yellow, red at seeds
+    100009-100011), the block order fixed as it was trained: each is won, so the cue crossed
+    the wait in memory (its RECIPE.md: 60 of 60; with no recurrent queries 2 of 60)."""
+    from remem_vla_ros.sim.evaluation import evaluate
+    from remem_vla_ros.sim.tasks import make_episode
+    assert (VISUAL_CHECKPOINT / 'RECIPE.md').is_file(), 'the checkpoint must say how it was made'
+    options = {'order': 'red,green,yellow'}
+    assert [make_episode('visual', seed, **options).info['cue']
+            for seed in range(100_009, 100_012)] == ['green', 'yellow', 'red']
+    result = evaluate('visual', 3, 'checkpoint', seed=100_009, options=options,
+                      checkpoint=str(VISUAL_CHECKPOINT), progress=False, execute_ticks=15,
+                      ddim_steps=5)
+    assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
