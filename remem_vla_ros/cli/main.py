@@ -20,12 +20,16 @@ def _demo(args: argparse.Namespace) -> int:
         return 2
     if not _ddim_steps_valid(args, 'demo'):
         return 2
+    task_options = _per_task_options(args, 'demo')
+    if task_options is None:
+        return 2
     try:
         results = run_demo(args.checkpoint, args.tasks, Path(args.out), args.episodes,
                            progress=not args.no_progress, execute_ticks=args.execute_ticks,
                            ddim_steps=args.ddim_steps,
-                           stamp_trajectories=args.stamp_trajectories)
-    except FileNotFoundError as error:
+                           stamp_trajectories=args.stamp_trajectories,
+                           task_options=task_options)
+    except (FileNotFoundError, ValueError) as error:
         print(f'remem-vla demo: {error}', file=sys.stderr)
         return 2
     print(f'plot: {Path(args.out) / "demo.png"}, strips: {Path(args.out) / "strips"}/, '
@@ -334,20 +338,20 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ablation_task_options(args: argparse.Namespace) -> dict | None:
+def _per_task_options(args: argparse.Namespace, command: str) -> dict | None:
     """--task-option TASK:KEY=VALUE items as {task: {key: value}}, checked against the task
     and --tasks before any work; None, after one line on stderr, if one is bad."""
     items: dict[str, list[str]] = {}
     for item in args.task_option:
         task, sep, option = item.partition(':')
         if not sep or task not in args.tasks:
-            print(f'remem-vla ablation: --task-option {item!r} is not TASK:KEY=VALUE with TASK '
+            print(f'remem-vla {command}: --task-option {item!r} is not TASK:KEY=VALUE with TASK '
                   f'one of --tasks ({" ".join(args.tasks)})', file=sys.stderr)
             return None
         items.setdefault(task, []).append(option)
     options = {}
     for task, given in items.items():
-        options[task] = _checked_options(task, given, 0, 'ablation')
+        options[task] = _checked_options(task, given, 0, command)
         if options[task] is None:
             return None
     return options
@@ -361,7 +365,7 @@ def _ablation(args: argparse.Namespace) -> int:
     perturbation = _perturbation(args, 'ablation')
     if perturbation is False:
         return 2
-    task_options = _ablation_task_options(args)
+    task_options = _per_task_options(args, 'ablation')
     if task_options is None:
         return 2
     if not _execute_ticks_valid(args, 'ablation'):
@@ -550,6 +554,10 @@ def build_parser() -> argparse.ArgumentParser:
                       help='policy_node\'s smoothing.stamp_trajectories: the arm runs each '
                       'trajectory on the schedule it was planned on, as with a UR driver on '
                       f'the policy\'s machine (default {"on" if stamped else "off"})')
+    demo.add_argument('--task-option', action='append', default=[], metavar='TASK:KEY=VALUE',
+                      help='a task option the task\'s episodes are played with, repeatable '
+                      '(e.g. visual:order=red,green,yellow for checkpoints/tiny-memory-visual, '
+                      'trained with that block order)')
     demo.add_argument('--out', default='demo', help='output directory (demo)')
     demo.add_argument('--no-progress', action='store_true', help='no progress bars')
     demo.set_defaults(func=_demo)

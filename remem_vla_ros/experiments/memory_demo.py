@@ -40,12 +40,14 @@ DEMO_SEED = 200_000          # episodes neither the demos nor the ablation's eva
 
 def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
              progress: bool = True, execute_ticks: int | None = None,
-             ddim_steps: int | None = None, stamp_trajectories: bool | None = None
-             ) -> dict[str, Any]:
+             ddim_steps: int | None = None, stamp_trajectories: bool | None = None,
+             task_options: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """:param execute_ticks: policy_node's execute_ticks (None: its default).
     :param ddim_steps: policy_node's ddim_steps (None: its default, the checkpoint's).
     :param stamp_trajectories: policy_node's smoothing.stamp_trajectories (None: its
-        default)."""
+        default).
+    :param task_options: per task, the task options its episodes are played with (visual
+        ``{'order': 'red,green,yellow'}`` for a checkpoint trained on that order)."""
     from remem_vla_ros.ros.graph_evaluation import evaluate_ros, policy_parameters
     from remem_vla_ros.ros.sim_graph import SimGraph
     from remem_vla_ros.sim.tasks.balanced import balanced_seeds
@@ -54,16 +56,21 @@ def run_demo(checkpoint: str, tasks: list[str], out: Path, episodes: int = 1,
     if not (Path(checkpoint) / 'config.json').is_file():
         raise FileNotFoundError(f'no checkpoint at {checkpoint} (config.json missing): train '
                                 f'one with `remem-vla ablation` or pass --checkpoint DIR')
+    options = {task: (task_options or {}).get(task) or None for task in tasks}
+    # Seeds first: options that leave one answer are refused before any process starts.
+    seeds = {task: balanced_seeds(task, episodes, DEMO_SEED, options=options[task])
+             for task in tasks}
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     with SimGraph(tasks[0], log_dir=out / 'logs', checkpoint=checkpoint,
                   policy_parameters=policy_parameters(execute_ticks, ddim_steps,
                                                       stamp_trajectories)) as graph:
         for task in tasks:
-            result = evaluate_ros(task, episodes, 'checkpoint', checkpoint=checkpoint,
-                                  progress=progress, strips=out / 'strips', graph=graph,
-                                  timelines=out / 'timelines',
-                                  seeds=balanced_seeds(task, episodes, DEMO_SEED))
+            result = evaluate_ros(task, episodes, 'checkpoint', options=options[task],
+                                  checkpoint=checkpoint, progress=progress,
+                                  strips=out / 'strips', graph=graph,
+                                  timelines=out / 'timelines', seeds=seeds[task])
+            result['options'] = options[task] or {}
             results[task] = result
             print(f'{task:>13}: {result["success_rate"]:.0%} success over {episodes} '
                   f'episode(s) (chance {result["chance"]:.0%})'

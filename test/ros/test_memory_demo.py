@@ -47,7 +47,7 @@ def test_the_demo_hands_execute_and_ddim_steps_to_policy_node_and_its_seeds_to_t
     from remem_vla_ros.experiments import memory_demo
     from remem_vla_ros.ros import graph_evaluation, sim_graph
 
-    started, seeds = [], []
+    started, seeds, options = [], [], []
 
     class Graph:
         def __init__(self, task, log_dir=None, checkpoint=None, policy_parameters=None):
@@ -61,6 +61,7 @@ def test_the_demo_hands_execute_and_ddim_steps_to_policy_node_and_its_seeds_to_t
 
     def evaluate(task, *args, **kwargs):
         seeds.append(kwargs['seeds'])
+        options.append(kwargs['options'])
         return {'success_rate': 1.0, 'chance': 0.33, 'outcomes': []}
 
     monkeypatch.setattr(sim_graph, 'SimGraph', Graph)
@@ -81,6 +82,17 @@ def test_the_demo_hands_execute_and_ddim_steps_to_policy_node_and_its_seeds_to_t
                         'smoothing.stamp_trajectories': False}]
     assert seeds == [balanced_seeds('spatial', 3, memory_demo.DEMO_SEED)] + \
         [[memory_demo.DEMO_SEED]] * 3
+    assert options == [None] * 4
+    # A task option reaches the task's episodes and the seeds balanced under it.
+    fixed = {'order': 'red,green,yellow'}
+    seeds.clear()
+    options.clear()
+    assert main(['demo', '--checkpoint', str(checkpoint), '--tasks', 'spatial', 'visual',
+                 '--episodes', '3', '--task-option', 'visual:order=red,green,yellow',
+                 '--out', str(tmp_path / 'd'), '--no-progress']) == 0
+    assert options == [None, fixed]
+    assert seeds[1] == balanced_seeds('visual', 3, memory_demo.DEMO_SEED, options=fixed)
+    assert json.loads((tmp_path / 'd' / 'demo.json').read_text())['visual']['options'] == fixed
 
 
 def test_seeds_that_do_not_match_the_episodes_are_refused_before_anything_starts():
@@ -105,4 +117,17 @@ def test_ddim_steps_outside_the_checkpoints_timesteps_are_refused_before_anythin
                  str(tmp_path / 'demo')]) == 2
     assert f'--ddim-steps must be in {bound} (the checkpoint\'s DDPM timesteps), got {steps}' \
         in capsys.readouterr().err
+    assert not (tmp_path / 'demo').exists()
+
+
+@pytest.mark.parametrize('option, message', [
+    ('spatial:start_pad=left', "is not TASK:KEY=VALUE with TASK one of --tasks (visual)"),
+    ('visual:order=red,red,green', 'order'),
+    ('visual:colour=red', 'colour')])
+def test_a_bad_task_option_is_refused_before_anything_starts(tmp_path, capsys, option,
+                                                              message):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['demo', '--checkpoint', str(checkpoint), '--tasks', 'visual', '--task-option',
+                 option, '--out', str(tmp_path / 'demo')]) == 2
+    assert message in capsys.readouterr().err
     assert not (tmp_path / 'demo').exists()
