@@ -496,8 +496,11 @@ def _inspect(args: argparse.Namespace) -> int:
     options = _task_options(args, 'inspect')
     if options is None:
         return 2
+    if not (_execute_ticks_valid(args, 'inspect') and _ddim_steps_valid(args, 'inspect')):
+        return 2
     report = inspect(args.checkpoint, args.task, args.seed, Path(args.out), options,
-                     args.max_duration)
+                     args.max_duration, execute_ticks=args.execute_ticks,
+                     ddim_steps=args.ddim_steps or 0)
     print(json.dumps({k: report.get(k) for k in ('task', 'seed', 'success', 'cause',
                                                  'pop_mean_abs_error')}))
     return 0
@@ -929,6 +932,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_task_options(inspect)
     inspect.add_argument('--max-duration', type=float, metavar='S',
                          help='seconds of episode (default: the demo\'s length)')
+    add_control_options(inspect)
     inspect.add_argument('--out', default='inspect', help='output directory (inspect)')
     inspect.set_defaults(func=_inspect)
 

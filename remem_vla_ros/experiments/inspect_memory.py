@@ -22,14 +22,16 @@ def _rows(x) -> float:
 
 
 def inspect(checkpoint: str, task: str, seed: int, out: Path,
-            options: dict[str, Any] | None = None, max_duration_s: float | None = None
-            ) -> dict[str, Any]:
+            options: dict[str, Any] | None = None, max_duration_s: float | None = None,
+            execute_ticks: int | None = None, ddim_steps: int = 0) -> dict[str, Any]:
+    """:param execute_ticks: policy_node's execute_ticks (None: its default).
+    :param ddim_steps: DDIM steps per chunk (0: the checkpoint's), as ``remem-vla eval``."""
     from remem_vla_ros.inference.runner import PolicyRunner
     from remem_vla_ros.model.heads import resize
     from remem_vla_ros.sim.evaluation import run_episode
     import torch
 
-    runner = PolicyRunner(checkpoint)
+    runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps)
     config = runner.policy.config
     ticks: list[dict[str, Any]] = []
     images: list[tuple[int, np.ndarray, np.ndarray | None]] = []
@@ -47,12 +49,14 @@ def inspect(checkpoint: str, task: str, seed: int, out: Path,
         images.append((int(before.step[0]), frames[camera], result.pop))
 
     outcome = run_episode(task, seed, 'checkpoint', options, runner=runner,
-                          max_duration_s=max_duration_s, on_tick=on_tick)
+                          max_duration_s=max_duration_s, on_tick=on_tick,
+                          execute_ticks=execute_ticks)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     target_of = _target(config.image_head.target, [frame for _, frame, _ in images])
     report = {'checkpoint': str(checkpoint), 'task': task, 'seed': seed,
               'success': outcome.success, 'cause': outcome.cause,
+              'execute_ticks': execute_ticks, 'ddim_steps': runner.ddim_steps,
               'memory': {'levels': config.memory.levels, 'propagation': config.memory.propagation,
                          'chunk_interval': config.memory.chunk_interval,
                          'frame_beta': config.memory.frame_beta,
