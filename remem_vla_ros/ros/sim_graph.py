@@ -56,7 +56,9 @@ class SimGraph:
         self.log_dir = log_dir
         self.checkpoint = checkpoint
         self.policy_parameters = policy_parameters or {}
-        self.states: list[dict] = []
+        self.states: list[dict] = []        # the current episode's task states
+        self.newest_episode = -1                # the highest episode_number seen
+        self.episode_floor = 0                  # states of lower numbers are dropped
         self.chunks = 0
         self.policy_diagnostics: dict[str, str] = {}    # policy_node's latest /diagnostics
         self.arm_diagnostics: dict[str, str] = {}       # and mock_arm_node's
@@ -90,8 +92,7 @@ class SimGraph:
                                           **self.policy_parameters})
         self.node, self.executor = self._stack.enter_context(private_node('sim_graph'))
         node = self.node
-        node.create_subscription(String, '/sim_scene_node/task_state',
-                                 lambda m: self.states.append(json.loads(m.data)), 10)
+        node.create_subscription(String, '/sim_scene_node/task_state', self._on_state, 10)
         self.trajectory = node.create_publisher(JointTrajectory, TRAJECTORY_TOPIC, 10)
         self.gripper = node.create_publisher(Float64MultiArray, GRIPPER_TOPIC, 10)
         self.arm_reset = node.create_client(Trigger, '/mock_arm_node/reset')
@@ -122,6 +123,21 @@ class SimGraph:
             dead = [f'{p.name} exited ({p.process.returncode}); its log:\n{p.log()[-2000:]}'
                     for p in self.processes.values() if not p.running()]
             raise GraphTimeout(f'{error}' + ''.join(f'\n{d}' for d in dead)) from None
+
+    def _on_state(self, msg: String) -> None:
+        state = json.loads(msg.data)
+        self.newest_episode = max(self.newest_episode, state['episode_number'])
+        # The state topic and the reset service are separate streams: a state the scene
+        # published before its reset can arrive after the reply. Taken as the new episode's,
+        # its clock (the old episode's end) ended the new episode before it began.
+        if state['episode_number'] >= self.episode_floor:
+            self.states.append(state)
+
+    def _expect_new_episode(self) -> None:
+        """From now on take only states of an episode after every one seen so far (and
+        after the scene's own first one, 0, which this graph never starts)."""
+        self.episode_floor = max(self.newest_episode + 1, 1)
+        self.states.clear()
 
     def _on_chunk(self, msg: Float64MultiArray) -> None:
         self.chunks += 1
@@ -165,10 +181,10 @@ class SimGraph:
             _parameter('task_options', [f'{k}={v}' for k, v in options.items()] or [''])])
         call_service(self.executor, self.arm_reset, Trigger.Request())
         self.gripper.publish(Float64MultiArray(data=[0.0]))
+        self._expect_new_episode()
         response = call_service(self.executor, self.scene_reset, Trigger.Request())
         if not response.success:
             raise ValueError(f'sim_scene_node refused the episode: {response.message}')
-        self.states.clear()
         spin_until(self.executor, lambda: bool(self.states), 10, 'the task state after reset')
         if self.checkpoint and instruction is not None:
             self._policy_episode(instruction, seed)

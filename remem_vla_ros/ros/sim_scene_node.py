@@ -8,7 +8,8 @@
 - publishes both cameras (sensor_msgs/Image rgb8, 256x256) at ``rate_hz`` on the topics the
   policy node and bag2dataset expect by default, stamped with the /joint_states stamp of the
   arm state they show (a camera's capture time), and ``~/task_state`` (std_msgs/String, JSON:
-  task, seed, instruction, success, object state) at the same rate;
+  task, seed, episode_number (counts resets), instruction, success, object state) at the
+  same rate;
 - serves ``~/reset`` (std_srvs/Trigger): a new episode of ``task`` with ``seed`` and
   ``task_options`` as they are set now (they can be changed with ``ros2 param set``).
 All logic is in sim/scene.py.

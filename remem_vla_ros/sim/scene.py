@@ -24,10 +24,14 @@ class Scene:
                  gripper_closed_threshold_rad: float = 0.4) -> None:
         self.kinematics = kinematics
         self.threshold = gripper_closed_threshold_rad
+        self.episode_number = -1
         self.reset(task, seed, options)
 
     def reset(self, task: str, seed: int, options: dict[str, Any] | None = None) -> None:
         self.episode = make_episode(task, seed, **(options or {}))
+        # Counts resets (0 the first episode), so a state of an earlier episode still in
+        # flight after a reset is told apart from the new one's even when the seed repeats.
+        self.episode_number += 1
         self.q = HOME.copy()
         self.steps = 0
         self.update(HOME, 0.0, 0.0)
@@ -52,7 +56,8 @@ class Scene:
         e = self.episode
         world = e.world
         cause = e.failure()
-        return {'task': e.task, 'seed': e.seed, 'instruction': e.instruction,
+        return {'task': e.task, 'seed': e.seed, 'episode_number': self.episode_number,
+                'instruction': e.instruction,
                 'success': not cause, 'cause': cause, 'chance': e.chance(),
                 'time_s': round(world.time, 3), 'gripper_closed': world.gripper_closed,
                 'tip': [round(float(v), 4) for v in world.tip],

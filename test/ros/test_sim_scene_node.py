@@ -51,8 +51,12 @@ def test_cameras_follow_the_arm_and_reset_starts_an_episode(ros, launch):
     assert np.abs(frames['third_person'][-1][1].astype(int) - before).sum() > 1000
     reset = ros.node.create_client(Trigger, '/sim_scene_node/reset')
     wait_for_service(ros.executor, reset)
+    assert {s['episode_number'] for s in states} == {0}
     response = call_service(ros.executor, reset, Trigger.Request())
     assert response.success and 'put the block back' in response.message
+    # Each reset is a new episode_number, so a late state of the old one can be told apart.
+    ros.spin_until(lambda: states[-1]['episode_number'] == 1, 30, 'the new episode\'s state')
+    assert states[-1]['time_s'] < 1.0
 
 
 def test_a_press_shorter_than_a_camera_frame_counts(ros, launch):
