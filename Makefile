@@ -37,9 +37,13 @@ $(STAMP): setup.py
 	$(PY) -m pip install --quiet --disable-pip-version-check --use-pep517 -e '.[ros-pypi,test]'
 	touch $@
 
-# The closed-loop memory demo through the real ROS graph, with the committed checkpoint.
+# The closed-loop memory demo through the real ROS graph, with both committed checkpoints:
+# spatial memory (tiny-memory-dual) and visual memory (tiny-memory-visual, trained with the
+# block order fixed; its RECIPE.md).
 demo: $(STAMP)
-	$(VENV)/bin/remem-vla demo --out demo
+	$(VENV)/bin/remem-vla demo --out demo/spatial
+	$(VENV)/bin/remem-vla demo --checkpoint checkpoints/tiny-memory-visual --tasks visual \
+		--task-option visual:order=red,green,yellow --out demo/visual
 
 # The mock arm alone, driven by a scripted trajectory stream.
 arm-demo: $(STAMP)

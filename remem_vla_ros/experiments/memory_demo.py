@@ -1,8 +1,9 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
 """``make demo`` / ``remem-vla demo``: the closed loop through the real ROS graph, a few episodes
-per memory task, with the small committed checkpoint (checkpoints/, see its RECIPE.md: three
-episodes of the spatial task, the one it was trained on).
+per memory task, with a small committed checkpoint (checkpoints/, see its RECIPE.md). Its
+defaults are tiny-memory-dual's: three episodes of the spatial task, the one it was trained on;
+``make demo`` then runs tiny-memory-visual on the visual task with its fixed block order.
 
 mock_arm_node, sim_scene_node and policy_node run as processes for the whole demo; each task's
 episode resets them through their services and lets policy_node drive in real time. It prints
