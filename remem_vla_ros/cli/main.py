@@ -884,7 +884,9 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
                        help='a task option every probe episode is played with, repeatable, '
                             'e.g. cue_s=10 (visual: the light on through the decision); not the '
-                            'ones the probe balances (spatial start_pad; visual cue, order)')
+                            'ones the probe balances (spatial start_pad; visual cue). Visual '
+                            'order=red,green,yellow fixes the block order: the cue is then the '
+                            'one label (as checkpoints/tiny-memory-visual was trained)')
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')
     probe.set_defaults(func=_probe)
 

@@ -9,7 +9,9 @@ tick 47); the block to touch is the cue's colour in the slots' order, which the 
 shows, so the probe also reads the cued block's ``slot``: what the chunk must combine from
 memory and the frame, and ``left_block``, the left slot's colour, which only the frame shows.
 A stage that names the cue and the left block but not the slot has both halves of the lookup
-and does not combine them. (Not tick 50: the arm leaves READY then, and the state's first
+and does not combine them. With the block order fixed (``--task-option order=...``, as
+checkpoints/tiny-memory-visual was trained) there is no lookup: the cue is the one label, the
+episodes take turns over it, and the slot follows from it. (Not tick 50: the arm leaves READY then, and the state's first
 millimetres of the move name the slot without any memory.) This feeds a checkpoint perturbed
 expert episodes, teacher-forced (the policy's chunks are not executed; its memory advances on
 the expert's frames and state, as in training), an equal number per answer. At tick T it asks,
@@ -45,7 +47,7 @@ features leave the demos' cloud, what the head learned there does not apply.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -69,6 +71,16 @@ class ProbedTask:
     labels: tuple[str, ...]
     values: tuple[tuple[str, ...], ...]      # per label, its values (the read-out's classes)
     balanced: tuple[str, ...]                # the task options ``episode`` sets
+    order_fixed: bool = False                # visual: every episode's block order is one
+
+    def with_options(self, options: dict[str, Any]) -> ProbedTask:
+        """The task as its episodes are played with ``options``: visual with its block order
+        fixed reads the cue only (the left block never changes, the slot follows from the
+        cue), and its episodes take turns over the cue alone."""
+        if self.task == 'visual' and 'order' in options:
+            return replace(self, labels=('cue',), values=(tuple(COLORS),), balanced=('cue',),
+                           order_fixed=True)
+        return self
 
     def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
         """The ``index``-th probe episode: its seed and the task options it is forced to, in
@@ -77,6 +89,8 @@ class ProbedTask:
         k = index % 3
         if self.task == 'spatial':
             return seed + index, {'start_pad': PADS[k]}
+        if self.order_fixed:
+            return seed + index, {'cue': tuple(COLORS)[k]}
         # visual: the cue takes turns, and the cue's slot turns with the round, so both
         # labels are balanced; of the two orders that put the cue there, the round picks one.
         cue, rounds = tuple(COLORS)[k], index // 3
@@ -91,6 +105,8 @@ class ProbedTask:
         """The episode's value of every label."""
         if self.task == 'spatial':
             return {'start_pad': info['start_pad']}
+        if self.order_fixed:
+            return {'cue': info['cue']}
         order = info['order'].split(',')
         return {'cue': info['cue'], 'left_block': order[0],
                 'slot': SLOTS[order.index(info['cue'])]}
@@ -315,7 +331,8 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     :param task: one of ``PROBED``; ``per_answer`` episodes of each answer.
     :param options: task options every episode is played with, teacher-forced and closed
         loop (visual ``{'cue_s': 10.0}``: the light on through the decision), other than the
-        ones the probe balances its labels with."""
+        ones the probe balances its labels with (visual ``order`` fixes the block order:
+        ``ProbedTask.with_options``)."""
     import torch
     from tqdm import tqdm
 
@@ -325,8 +342,8 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
 
     if task not in PROBED:
         raise ValueError(f'the read-out probe knows the tasks {", ".join(PROBED)}, not {task!r}')
-    probed = PROBED[task]
     task_options = dict(options or {})
+    probed = PROBED[task].with_options(task_options)
     forced = sorted(set(task_options) & set(probed.balanced))
     if forced:
         raise ValueError(f'the probe sets {task}\'s {", ".join(probed.balanced)} itself, '
@@ -403,7 +420,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     if closed_loop:
         report['closed_loop'] = _closed_loop(runner, task, tick, closed_loop_seed, closed_loop,
                                              execute_ticks, stages, labels, kinematics,
-                                             progress, task_options)
+                                             progress, task_options, probed)
     return report
 
 
@@ -464,7 +481,7 @@ class _TickRecorder:
 def _closed_loop(runner, task: str, tick: int, seed: int, episodes: int,
                  execute_ticks: int | None, teacher: dict[str, np.ndarray],
                  teacher_labels: dict[str, np.ndarray], kinematics, progress: bool,
-                 options: dict[str, Any]) -> dict[str, Any]:
+                 options: dict[str, Any], probed: ProbedTask) -> dict[str, Any]:
     """The stages at ``tick`` of closed-loop episodes against the teacher-forced ones."""
     from tqdm import tqdm
 
@@ -484,9 +501,9 @@ def _closed_loop(runner, task: str, tick: int, seed: int, episodes: int,
         rows.append(_stages(runner.policy, runner.observation(images, state), memory)[1])
         infos.append(_episode_info(task, episode_seed, options))
         outcomes.append({'seed': episode_seed,
-                         **PROBED[task].label_values(infos[-1]),
+                         **probed.label_values(infos[-1]),
                          'success': bool(outcome.success), 'cause': str(outcome.cause)})
-    labels = PROBED[task].classes(infos)
+    labels = probed.classes(infos)
     stages = {}
     for name, x in teacher.items():
         if not x.size:

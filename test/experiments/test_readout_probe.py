@@ -252,6 +252,38 @@ def test_task_options_reach_every_probe_episode_teacher_forced_and_closed_loop(t
     assert played['closed'] == [{'cue_s': 10.0}]
 
 
+def test_with_the_block_order_fixed_the_visual_probe_reads_the_cue_alone(tmp_path, capsys):
+    """order=... fixes the block order (checkpoints/tiny-memory-visual's training): every
+    episode, teacher-forced and closed loop, has that order, the cue takes turns, and the
+    labels the order made (the left block, the slot) are gone: one is constant, the other
+    the cue under another name."""
+    probed = PROBED['visual'].with_options({'order': 'red,green,yellow'})
+    episodes = [probed.episode(i, 100_000) for i in range(9)]
+    infos = [_episode_info('visual', seed, {'order': 'red,green,yellow', **options})
+             for seed, options in episodes]
+    assert {info['order'] for info in infos} == {'red,green,yellow'}
+    assert (np.bincount(probed.classes(infos)['cue'], minlength=3) == 3).all()
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'visual',
+                 '--decision-tick', '0', '--per-answer', '2', '--closed-loop', '1',
+                 '--execute-ticks', '15', '--ddim-steps', '2', '--no-progress',
+                 '--task-option', 'order=red,green,yellow']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['options'] == {'order': 'red,green,yellow'}
+    assert set(report['held_out_accuracy']) == {'cue'} and report['episodes_scored'] == {'cue': 6}
+    # At tick 0 the light is on: the stages that see the frame name the cue.
+    assert report['held_out_accuracy']['cue']['backbone_action_rows'] == 1.0
+    assert report['chunk_end_joint0']['by'] == 'cue'
+    (episode,) = report['closed_loop']['episodes']
+    assert set(episode) == {'seed', 'cue', 'success', 'cause'}
+    # The cue is still the probe's to balance, order given or not.
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'visual', '--decision-tick',
+                 '0', '--task-option', 'order=red,green,yellow', '--task-option', 'cue=red',
+                 '--no-progress']) == 1
+    assert "sets visual's cue itself, to balance its labels: drop the task option(s) cue" in \
+        capsys.readouterr().err
+
+
 def test_task_options_the_probe_balances_or_without_a_decision_tick_are_refused(tmp_path,
                                                                                 capsys):
     checkpoint = str(tiny_checkpoint(tmp_path / 'ckpt'))
