@@ -9,13 +9,14 @@ tick 47); the block to touch is the cue's colour in the slots' order, which the 
 shows, so the probe also reads the cued block's ``slot``: what the chunk must combine from
 memory and the frame, and ``left_block``, the left slot's colour, which only the frame shows.
 A stage that names the cue and the left block but not the slot has both halves of the lookup
-and does not combine them. With the block order fixed (``--task-option order=...``, as
-checkpoints/tiny-memory-visual was trained) there is no lookup: the cue is the one label, the
-episodes take turns over it, and the slot follows from it. (Not tick 50: the arm leaves READY then, and the state's first
-millimetres of the move name the slot without any memory.) This feeds a checkpoint perturbed
-expert episodes, teacher-forced (the policy's chunks are not executed; its memory advances on
-the expert's frames and state, as in training), an equal number per answer. At tick T it asks,
-per label and stage of the model, whether a linear read-out names the label:
+and does not combine them. (Not tick 50: the arm leaves READY then, and the state's first
+millimetres of the move name the slot without any memory.) With the block order fixed
+(``--task-option order=...``, as checkpoints/tiny-memory-visual was trained) there is no
+lookup: the cue is the one label, the episodes take turns over it, and the slot follows from
+it. This feeds a checkpoint perturbed expert episodes, teacher-forced (the policy's chunks
+are not executed; its memory advances on the expert's frames and state, as in training), an
+equal number per answer. At tick T it asks, per label and stage of the model, whether a
+linear read-out names the label:
 
     chunk / frame memory state -> backbone rows at the chunk-memory, frame-memory and action
     queries (the connector's input) -> connector action features -> the action head's condition
