@@ -372,13 +372,16 @@ def _ablation(args: argparse.Namespace) -> int:
         return 2
     if not _ddim_steps_valid(args, 'ablation'):
         return 2
+    if args.jobs < 1:
+        print(f'remem-vla ablation: --jobs must be >= 1, got {args.jobs}', file=sys.stderr)
+        return 2
     try:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,
                       args.eval_episodes, args.ros_episodes, args.train_option,
                       progress=not args.no_progress, backbone_steps=args.backbone_steps,
                       execute_ticks=args.execute_ticks, perturbation=perturbation,
                       image_format=args.image_format, balanced=args.balanced,
-                      ddim_steps=args.ddim_steps, task_options=task_options)
+                      ddim_steps=args.ddim_steps, task_options=task_options, jobs=args.jobs)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -810,6 +813,10 @@ def build_parser() -> argparse.ArgumentParser:
                           'with, repeatable (e.g. visual:cue_s=10: the cue light stays on '
                           'through the decision, a control that needs no memory); the table '
                           'heads the task with it. ' + options_help)
+    ablation.add_argument('--jobs', type=int, default=1, metavar='N',
+                          help='variants trained and evaluated side by side, N at a time, each '
+                          'in its own process on cores/N torch threads, without progress bars '
+                          '(default 1: one after the other)')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
 

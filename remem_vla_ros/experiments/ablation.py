@@ -15,7 +15,10 @@
 5. OUT/results.json, OUT/table.md (the table for BENCHMARKS.md) and OUT/ablation.png.
 
 Every stage skips what a previous run of the same OUT already finished, so an interrupted run
-resumes where it stopped.
+resumes where it stopped. With ``jobs`` > 1, stages 3 and 4 (fast mode) run that many
+variants side by side, each in a process of its own on its share of the cores (on 2 cores,
+two variants at once, each on one thread, as BENCHMARKS.md's runs since the twenty-fifth
+attempt were run by hand).
 """
 from __future__ import annotations
 
@@ -197,7 +200,9 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
         args.append('resume=true')
     if train_main(args, prog=f'ablation train {variant}') != 0:
         raise RuntimeError(f'training {variant} failed')
-    _done(run, {'steps': steps, 'seconds': round(time.monotonic() - start, 1), 'args': args})
+    import torch
+    _done(run, {'steps': steps, 'seconds': round(time.monotonic() - start, 1),
+                'torch_threads': torch.get_num_threads(), 'args': args})
     return run
 
 
@@ -292,12 +297,58 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> N
     plt.close(fig)
 
 
+def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides: list[str],
+             progress: bool, tasks: list[str], eval_episodes: int, execute_ticks: int | None,
+             ddim_steps: int | None, task_options: dict[str, dict[str, Any]],
+             threads: int | None = None) -> tuple[float, dict[str, dict]]:
+    """Train one variant and evaluate it in fast mode; :return: its training seconds and
+    its results per task. ``threads``: torch's thread count here (a worker process's)."""
+    if threads is not None:
+        import torch
+        torch.set_num_threads(threads)
+    run_dir = train(out, dataset, variant, steps, train_overrides, progress)
+    seconds = json.loads((run_dir / 'done.json').read_text())['seconds']
+    # The b sweep is the paper's long-horizon check; the rest run on every task.
+    variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
+        'long_horizon' in tasks else tasks
+    return seconds, {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast', progress,
+                                 execute_ticks, ddim_steps, task_options.get(t))
+                     for t in variant_tasks}
+
+
+def _variants_side_by_side(jobs: int, variants: list[str], arguments: dict[str, Any]
+                           ) -> dict[str, tuple[float, dict[str, dict]]]:
+    """``_variant`` for every variant, ``jobs`` processes at a time (spawned: a forked
+    torch can deadlock), each with its share of the cores; no progress bars (they would
+    interleave), a line per finished variant instead."""
+    import multiprocessing
+    from concurrent.futures import as_completed, ProcessPoolExecutor
+
+    threads = max(1, _cores() // jobs)
+    done: dict[str, tuple[float, dict[str, dict]]] = {}
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn')) as pool:
+        futures = {pool.submit(_variant, variant=v, progress=False, threads=threads,
+                               **arguments): v for v in variants}
+        for future in as_completed(futures):
+            variant = futures[future]
+            try:
+                done[variant] = future.result()
+            except BaseException:
+                for other in futures:
+                    other.cancel()          # the ones not started; running ones finish
+                raise
+            print(f'ablation: {variant} trained ({done[variant][0]:.0f} s) and evaluated',
+                  flush=True)
+    return {v: done[v] for v in variants}
+
+
 def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
         eval_episodes: int, ros_episodes: int, train_overrides: list[str],
         progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
         perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
         balanced: bool = False, ddim_steps: int | None = None,
-        task_options: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+        task_options: dict[str, dict[str, Any]] | None = None, jobs: int = 1
+        ) -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
@@ -312,8 +363,11 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     :param task_options: per task, task options its demos and evaluations are played with
         (visual ``{'cue_s': 10.0}``: the cue light stays on through the decision, a control
         that needs no memory); unset ones are drawn from each episode's seed.
+    :param jobs: variants trained and evaluated side by side (module doc).
     """
     out = Path(out)
+    if jobs < 1:
+        raise ValueError(f'jobs must be >= 1, got {jobs}')
     task_options = {t: dict(o) for t, o in (task_options or {}).items() if o}
     stray = sorted(set(task_options) - set(tasks))
     if stray:
@@ -333,17 +387,16 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     if backbone is not None:
         train_overrides = [f'model.backbone.pretrained={backbone}', *train_overrides]
     results: dict[str, dict[str, dict]] = {'fast': {}, 'ros': {}}
-    timings: dict[str, float] = {}
-    for variant in variants:
-        run_dir = train(out, dataset, variant, steps, train_overrides, progress)
-        timings[variant] = json.loads((run_dir / 'done.json').read_text())['seconds']
-        # The b sweep is the paper's long-horizon check; the rest run on every task.
-        variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
-            'long_horizon' in tasks else tasks
-        results['fast'][variant] = {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast',
-                                                progress, execute_ticks, ddim_steps,
-                                                task_options.get(t))
-                                    for t in variant_tasks}
+    arguments = dict(out=out, dataset=dataset, steps=steps, train_overrides=train_overrides,
+                     tasks=tasks, eval_episodes=eval_episodes, execute_ticks=execute_ticks,
+                     ddim_steps=ddim_steps, task_options=task_options)
+    if jobs > 1 and len(variants) > 1:
+        per_variant = _variants_side_by_side(min(jobs, len(variants)), variants, arguments)
+    else:
+        per_variant = {v: _variant(variant=v, progress=progress, **arguments)
+                       for v in variants}
+    timings = {v: seconds for v, (seconds, _) in per_variant.items()}
+    results['fast'] = {v: per_task for v, (_, per_task) in per_variant.items()}
     if ros_episodes and variants:
         run_dir = out / 'runs' / variants[0]
         results['ros'][variants[0]] = {t: evaluate(out, run_dir, variants[0], t, ros_episodes,
@@ -355,7 +408,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
                'ddim_steps': ddim_steps,
                'perturbation': _as_record(perturbation), 'image_format': image_format,
                'balanced': balanced, 'task_options': task_options,
-               'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes,
+               'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes, 'jobs': jobs,
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),
                'machine': f'{platform.machine()}, {platform.processor() or "cpu"}, '

@@ -65,6 +65,30 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     assert "not {'execute_ticks': 2, 'ddim_steps': 2, 'options': {}}" in capsys.readouterr().err
 
 
+def test_variants_side_by_side_train_and_evaluate_each_in_its_own_process(tmp_path, capsys):
+    """--jobs 2: both variants train at once, each in a process on its share of the cores
+    (one torch thread each on 2 cores), and the results are gathered as one after the other
+    gathers them."""
+    import os
+    args = ['ablation', '--out', str(tmp_path / 'x'), '--tasks', 'visual', '--variants', 'dual',
+            'none', '--demos', '2', '--steps', '2', '--eval-episodes', '1', '--ros-episodes',
+            '0', '--train-option', 'batch_size=2', '--train-option',
+            'model.action_head.sample_steps=2', '--backbone-steps', '0', '--execute-ticks', '2',
+            '--ddim-steps', '1', '--jobs', '2', '--no-progress']
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert 'ablation: dual trained' in out and 'ablation: none trained' in out
+    summary = json.loads((tmp_path / 'x/results.json').read_text())
+    assert summary['jobs'] == 2 and list(summary['results']['fast']) == ['dual', 'none']
+    assert set(summary['train_seconds']) == {'dual', 'none'}
+    threads = max(1, len(os.sched_getaffinity(0)) // 2)
+    for variant in ('dual', 'none'):
+        done = json.loads((tmp_path / f'x/runs/{variant}/done.json').read_text())
+        assert done['torch_threads'] == threads
+        assert summary['results']['fast'][variant]['visual']['episodes'] == 1
+    assert '| dual |' in (tmp_path / 'x/table.md').read_text()
+
+
 def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monkeypatch):
     from remem_vla_ros.experiments import ablation
     from remem_vla_ros.sim import fast_demos
@@ -142,7 +166,8 @@ def test_bad_ablation_task_options_are_refused_before_anything_is_recorded(tmp_p
 @pytest.mark.parametrize('flags, message', [
     (['--execute-ticks', '0'], '--execute-ticks must be >= 1'),
     (['--perturb-size', '1'], 'perturbation size must be in [0, 0.1]'),
-    (['--ddim-steps', '0'], '--ddim-steps must be >= 1')])
+    (['--ddim-steps', '0'], '--ddim-steps must be >= 1'),
+    (['--jobs', '0'], '--jobs must be >= 1, got 0')])
 def test_bad_ablation_flags_are_refused_before_anything_is_recorded(tmp_path, capsys, flags,
                                                                     message):
     assert main(['ablation', '--out', str(tmp_path / 'y'), *flags, '--no-progress']) == 2
