@@ -470,6 +470,8 @@ def _open_loop(args: argparse.Namespace) -> int:
     from remem_vla_ros.model.checkpoint import CheckpointError
     if not _ddim_steps_valid(args, 'open-loop'):
         return 1
+    if args.curve:
+        return _learning_curve(args)
     try:
         dataset = LeRobotDataset(args.dataset)
         runner = PolicyRunner(args.checkpoint, ddim_steps=args.ddim_steps or 0)
@@ -488,6 +490,37 @@ def _open_loop(args: argparse.Namespace) -> int:
                                     'ddim_steps': runner.ddim_steps, **report}, indent=2)
                         + '\n')
         plot_open_loop(ticks, dataset.fps, path.with_suffix('.png'))
+    return 0
+
+
+def _learning_curve(args: argparse.Namespace) -> int:
+    """open-loop --curve: the report per intermediate checkpoint of a training run."""
+    import json
+    from pathlib import Path
+
+    from remem_vla_ros.data.dataset import LeRobotDataset
+    from remem_vla_ros.data.lerobot import DatasetError
+    from remem_vla_ros.experiments.open_loop import learning_curve, plot_learning_curve
+    from remem_vla_ros.model.checkpoint import CheckpointError
+    try:
+        curve = learning_curve(Path(args.checkpoint), LeRobotDataset(args.dataset),
+                               args.episodes, args.rows, progress=not args.no_progress,
+                               ticks=tuple(args.ticks) if args.ticks else None,
+                               hit_radius_m=args.hit_radius / 100,
+                               ddim_steps=args.ddim_steps or 0)
+    except (CheckpointError, DatasetError, ValueError) as error:
+        print(f'remem-vla open-loop: {error}', file=sys.stderr)
+        return 1
+    print(json.dumps([{'step': p['step'], 'rows': p['rows']} for p in curve], indent=2))
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({'run': args.checkpoint, 'dataset': args.dataset,
+                                    'episodes': args.episodes, 'ticks': args.ticks,
+                                    'hit_radius_cm': args.hit_radius,
+                                    'ddim_steps': args.ddim_steps, 'curve': curve}, indent=2)
+                        + '\n')
+        plot_learning_curve(curve, args.hit_radius, path.with_suffix('.png'))
     return 0
 
 
@@ -908,7 +941,12 @@ def build_parser() -> argparse.ArgumentParser:
                     'gripper rows\' agreement. Prints the rows as JSON. Closed loop adds '
                     'recovery from the policy\'s own errors; this measures prediction alone '
                     '(a grasp needs the tip within 3 cm).')
-    loop.add_argument('--checkpoint', required=True, help='checkpoint directory')
+    loop.add_argument('--checkpoint', required=True, help='checkpoint directory (with '
+                      '--curve: a training run\'s out directory)')
+    loop.add_argument('--curve', action='store_true',
+                      help='a learning curve: the report for every intermediate checkpoint '
+                      'of the run (its checkpoints/step-*), printed per step; --json writes '
+                      'them and a plot of hit share and mean tip error against the step')
     loop.add_argument('--dataset', required=True, help='LeRobot v3.0 dataset (e.g. the '
                       'training set)')
     loop.add_argument('--episodes', type=int, nargs='+', default=[0, 1], metavar='E',

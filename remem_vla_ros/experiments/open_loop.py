@@ -14,6 +14,12 @@ on their own training demos cannot succeed in closed loop either. ``hit_share`` 
 ticks within that radius. A tick window narrows the summary to one phase of the episodes: in the
 visual task, ticks 35-47 (at rest, before the move) with row 29 (3 s ahead, at the chosen block)
 ask whether the policy has picked the right block while it still waits.
+
+With ``--curve`` it runs over a training run's intermediate checkpoints instead (the
+trainer's ``checkpoints/step-*``): the same report per checkpoint, as a learning curve. A run
+whose decision is not forming by the middle of its steps can be stopped or told apart in
+minutes, where the closed-loop evaluation waits for the end (BENCHMARKS.md, twenty-eighth
+attempt).
 """
 from __future__ import annotations
 
@@ -141,6 +147,58 @@ def plot_open_loop(ticks: dict[str, dict[str, list]], fps: float, path: Path) ->
         ax.set_ylabel(f'episode {e}\ntip error, cm')
     axes[0, 0].legend(fontsize=7, ncol=len(ticks[episodes[0]]))
     axes[-1, 0].set_xlabel('episode time, s (dotted: the 3 cm grasp tolerance)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_checkpoints(run: Path) -> list[tuple[int, Path]]:
+    """A training run's intermediate checkpoints with weights, (step, directory) by step."""
+    from remem_vla_ros.training.trainer import CHECKPOINTS
+    found = sorted((int(p.name.split('-')[1]), p)
+                   for p in (Path(run) / CHECKPOINTS).glob('step-*')
+                   if (p / 'model.safetensors').is_file())
+    if not found:
+        raise ValueError(f'no {CHECKPOINTS}/step-* with weights under {run}: --curve takes a '
+                         f'training run\'s out directory')
+    return found
+
+
+def learning_curve(run: Path, dataset, episodes: list[int], rows: Iterable[int] = ROWS,
+                   progress: bool = True, ticks: tuple[int, int] | None = None,
+                   hit_radius_m: float = HIT_RADIUS_M, ddim_steps: int = 0
+                   ) -> list[dict[str, Any]]:
+    """open_loop's summary rows for every intermediate checkpoint of ``run``: a list of
+    {'step', 'checkpoint', 'rows'}, by step. ``ddim_steps`` 0: each checkpoint's own."""
+    from tqdm import tqdm
+
+    from remem_vla_ros.inference.runner import PolicyRunner
+    curve = []
+    for step, path in tqdm(run_checkpoints(run), desc='checkpoints', disable=not progress):
+        runner = PolicyRunner(str(path), ddim_steps=ddim_steps)
+        report, _ = open_loop(runner, dataset, episodes, rows, progress=False, ticks=ticks,
+                              hit_radius_m=hit_radius_m)
+        curve.append({'step': step, 'checkpoint': str(path), 'rows': report['rows']})
+    return curve
+
+
+def plot_learning_curve(curve: list[dict[str, Any]], hit_radius_cm: float, path: Path) -> None:
+    """Per row: the share of ticks within the hit radius and the mean tip error, by step."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    steps = [point['step'] for point in curve]
+    fig, (hits, errors) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for k in curve[-1]['rows']:
+        hits.plot(steps, [100 * p['rows'][k]['hit_share'] for p in curve], marker='o',
+                  label=f'row {k}')
+        errors.plot(steps, [p['rows'][k]['tip_error_cm_mean'] for p in curve], marker='o')
+    hits.set_ylabel(f'ticks within {hit_radius_cm:g} cm, %')
+    hits.set_ylim(0, 100)
+    hits.legend(fontsize=7)
+    errors.set_ylabel('mean tip error, cm')
+    errors.set_xlabel('training step')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

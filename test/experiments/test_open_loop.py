@@ -94,6 +94,35 @@ def test_the_cli_reports_a_checkpoint_and_writes_the_report_and_plot(demo_datase
     assert out.with_suffix('.png').stat().st_size > 0
 
 
+def test_the_curve_reports_every_intermediate_checkpoint_of_a_run_by_step(demo_dataset,
+                                                                          tmp_path, capsys):
+    """--curve: one report per checkpoints/step-* with weights (a step's directory without
+    them, as an interrupted save leaves it, is not one), in step order, and the plot."""
+    run = tmp_path / 'run'
+    tiny_checkpoint(run / 'checkpoints/step-0000020', spread_rad=0.02)
+    tiny_checkpoint(run / 'checkpoints/step-0000010', spread_rad=0.3)
+    (run / 'checkpoints/step-0000030').mkdir()
+    out = tmp_path / 'curve.json'
+    assert main(['open-loop', '--checkpoint', str(run), '--curve', '--dataset',
+                 str(demo_dataset), '--episodes', '0', '--rows', '29', '--ticks', '2', '6',
+                 '--ddim-steps', '2', '--json', str(out), '--no-progress']) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert [p['step'] for p in printed] == [10, 20]
+    curve = json.loads(out.read_text())['curve']
+    assert [p['checkpoint'] for p in curve] == [str(run / 'checkpoints/step-0000010'),
+                                                str(run / 'checkpoints/step-0000020')]
+    # Each point is that checkpoint's report: the wider normalisation errs further.
+    errors = [p['rows']['29']['tip_error_cm_mean'] for p in curve]
+    assert errors[0] > errors[1] > 0 and curve[1]['rows']['29']['ticks'] == 5
+    assert out.with_suffix('.png').stat().st_size > 0
+    # A directory that is not a training run is a clear error, and nothing is written.
+    assert main(['open-loop', '--checkpoint', str(tmp_path / 'nothing'), '--curve',
+                 '--dataset', str(demo_dataset), '--json', str(tmp_path / 'x.json'),
+                 '--no-progress']) == 1
+    assert 'no checkpoints/step-* with weights under' in capsys.readouterr().err
+    assert not (tmp_path / 'x.json').exists()
+
+
 @pytest.mark.parametrize('flags, message', [
     (['--episodes', '5'], 'episode 5 is not in the dataset (it has 1)'),
     (['--rows', '30'], "row 30 is past the checkpoint's chunk of 30"),
