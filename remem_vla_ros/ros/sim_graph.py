@@ -56,7 +56,7 @@ class SimGraph:
         self.log_dir = log_dir
         self.checkpoint = checkpoint
         self.policy_parameters = policy_parameters or {}
-        self.states: list[dict] = []        # the current episode's task states
+        self.states: list[dict] = []            # the current episode's task states
         self.newest_episode = -1                # the highest episode_number seen
         self.episode_floor = 0                  # states of lower numbers are dropped
         self.chunks = 0
