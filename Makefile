@@ -26,7 +26,21 @@ ABLATION_ARGS ?= --tasks spatial --variants dual none chunk frame dual-no-pop du
 	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10 \
 	--train-option replay_frames=1536
 
-.PHONY: venv demo arm-demo ablation test bench bench-model bench-bag2dataset bench-gpu docs clean
+# The visual-memory ablation as last run ("twenty-sixth attempt": the block order fixed, the
+# 128-wide frozen backbone that checkpoints/tiny-memory-visual holds, the memory levels against
+# each other; two variants side by side, about 80 min a pair on 2 CPU cores).
+ABLATION_VISUAL_ARGS ?= --tasks visual --task-option visual:order=red,green,yellow \
+	--variants dual none frame chunk --jobs 2 --demos 100 --balanced --steps 16000 \
+	--eval-episodes 60 --ros-episodes 0 --execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 \
+	--image-format png --backbone-steps 0 \
+	--train-option model.backbone.pretrained=checkpoints/tiny-memory-visual \
+	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
+	--train-option model.action_head.prediction=sample --train-option model.use_state=true \
+	--train-option model.action_frame=relative --train-option model.action_head.noise_samples=4 \
+	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10 \
+	--train-option replay_frames=1536
+
+.PHONY: venv demo arm-demo ablation ablation-visual test bench bench-model bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -52,6 +66,9 @@ arm-demo: $(STAMP)
 # The memory ablation from nothing (see ABLATION_ARGS above).
 ablation: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation $(ABLATION_ARGS)
+
+ablation-visual: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-visual $(ABLATION_VISUAL_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test
