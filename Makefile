@@ -40,7 +40,8 @@ ABLATION_VISUAL_ARGS ?= --tasks visual --task-option visual:order=red,green,yell
 	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10 \
 	--train-option replay_frames=1536
 
-.PHONY: venv demo arm-demo ablation ablation-visual test bench bench-model bench-bag2dataset bench-gpu docs clean
+.PHONY: venv demo arm-demo ablation ablation-visual test bench bench-model bench-bag2dataset \
+	bench-gpu docs clean
 
 venv: $(STAMP)
 
