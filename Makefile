@@ -12,6 +12,13 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID := $(shell $(PYTHON) -c 'import os, random; print(random.Random(os.getpid()).randint(1, 100))')
 export PYTHONUNBUFFERED := 1
 
+# The training recipe both ablations below use (BENCHMARKS.md, from the twentieth attempt on).
+ABLATION_RECIPE := \
+	--train-option model.action_head.prediction=sample --train-option model.use_state=true \
+	--train-option model.action_frame=relative --train-option model.action_head.noise_samples=4 \
+	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10 \
+	--train-option replay_frames=1536
+
 # The memory ablation as last run for BENCHMARKS.md ("twentieth" and "twenty-first attempt": the
 # spatial task, the committed checkpoint's recipe and frozen backbone, the memory levels against
 # each other, POP off and b = 0.3; about 40-55 min a variant on 2 CPU cores). The checkpoint's
@@ -21,10 +28,7 @@ ABLATION_ARGS ?= --tasks spatial --variants dual none chunk frame dual-no-pop du
 	--eval-episodes 60 --ros-episodes 0 --execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 \
 	--image-format png --backbone-steps 0 \
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-dual \
-	--train-option model.action_head.prediction=sample --train-option model.use_state=true \
-	--train-option model.action_frame=relative --train-option model.action_head.noise_samples=4 \
-	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10 \
-	--train-option replay_frames=1536
+	$(ABLATION_RECIPE)
 
 # The visual-memory ablation as last run ("twenty-sixth attempt": the block order fixed, the
 # 128-wide frozen backbone that checkpoints/tiny-memory-visual holds, the memory levels against
@@ -35,10 +39,7 @@ ABLATION_VISUAL_ARGS ?= --tasks visual --task-option visual:order=red,green,yell
 	--image-format png --backbone-steps 0 \
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-visual \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
-	--train-option model.action_head.prediction=sample --train-option model.use_state=true \
-	--train-option model.action_frame=relative --train-option model.action_head.noise_samples=4 \
-	--train-option start_slots=4 --train-option start_frames=10 --train-option keyframe_weight=10 \
-	--train-option replay_frames=1536
+	$(ABLATION_RECIPE)
 
 .PHONY: venv demo arm-demo ablation ablation-visual test bench bench-model bench-bag2dataset \
 	bench-gpu docs clean
