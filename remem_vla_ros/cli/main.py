@@ -860,8 +860,12 @@ def build_parser() -> argparse.ArgumentParser:
                     'actions: trailing readout tokens must reconstruct both views from their '
                     'output alone and keep the vector they were fed (what memory feeds back). '
                     'Writes OUT/backbone.safetensors and OUT/pretrain.json (recipe, losses, '
-                    'image sensitivity of the query outputs before and after). Then train with '
-                    'model.backbone.pretrained=OUT; the backbone stays frozen there.')
+                    'image sensitivity of the query outputs before and after). A seed whose '
+                    'image loss is still at the mean frame\'s by step '
+                    f'{PretrainConfig().plateau_step} (a blind backbone) is given up for the '
+                    f'next, {PretrainConfig().restarts} times at most, and then it is an '
+                    'error. Then train with model.backbone.pretrained=OUT; the backbone stays '
+                    'frozen there.')
     pre.add_argument('--dataset', required=True, help='LeRobot v3.0 dataset directory')
     pre.add_argument('--out', required=True, help='output directory (must not hold weights)')
     pre.add_argument('--preset', default='tiny', help='model preset whose backbone, cameras '

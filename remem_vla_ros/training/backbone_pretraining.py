@@ -23,6 +23,11 @@ write the image into any trailing token whatever it carries, and to keep what it
 language model's residual stream keeps a token's identity in the same way). The decoders and
 readout vectors are thrown away; only the backbone's weights are written.
 
+Some seeds never leave the trivial solution, decoding the mean frame (the normalised image loss
+stays near 1.0 while the carry loss falls), and the frozen backbone is then blind: on the spatial
+frames at 128 wide seed 0 did so (a lower lr too) and seed 1 did not. Such a seed is given up at
+``plateau_step`` for the next one; pretrain.json names the seeds given up.
+
 Output directory: ``backbone.safetensors`` (what ``backbone.pretrained`` loads) and
 ``pretrain.json`` (backbone config, recipe, dataset, losses, the image sensitivity before and
 after, the time it took).
@@ -30,10 +35,11 @@ after, the time it took).
 from __future__ import annotations
 
 import json
+import logging
 import math
 import platform
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +56,8 @@ from remem_vla_ros.model.heads import resize
 from remem_vla_ros.training.pretrain_config import PretrainConfig, PretrainError
 
 RECIPE_FILE = 'pretrain.json'
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -128,29 +136,30 @@ def _targets(images: torch.Tensor, size: int, mean: torch.Tensor) -> torch.Tenso
     return (small - mean).flatten(1)
 
 
-def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConfig,
-             config: PretrainConfig = PretrainConfig(), progress: bool = False
-             ) -> dict[str, Any]:
-    """Pretrain ``policy_config``'s tiny backbone on the dataset's frames; write ``out``.
+def plateau_image_loss(losses: list[dict[str, float]], config: PretrainConfig) -> float:
+    """Mean image loss over the logged steps in (plateau_step / 2, plateau_step]: about 1.0 where
+    the decoders only learnt the mean frame (the loss is normalised by the targets' variance)."""
+    window = [row['image'] for row in losses
+              if config.plateau_step / 2 < row['step'] <= config.plateau_step]
+    return sum(window) / len(window)
 
-    :return: what pretrain.json records.
-    """
-    backbone_config: BackboneConfig = policy_config.backbone
-    if backbone_config.kind != 'tiny':
-        raise PretrainError(f'only the tiny backbone is pretrained here, the config has '
-                            f'backbone.kind={backbone_config.kind!r}')
-    out = Path(out)
-    if (out / PRETRAINED_WEIGHTS).exists():
-        raise PretrainError(f'{out} already holds a pretrained backbone; choose another output')
-    start = time.monotonic()
+
+@dataclass
+class _Attempt:
+    backbone: TinyBackbone
+    probe: torch.Tensor             # the query inputs image_sensitivity reads the outputs at
+    before: float                   # image sensitivity of the seeded init
+    losses: list[dict[str, float]]
+    plateau: float | None           # the plateau window's image loss where it stopped there
+
+
+def _attempt(bank: FrameBank, seeded: BackboneConfig, views: int, image_size: int,
+             config: PretrainConfig, progress: bool) -> _Attempt:
+    """One pretraining run from ``config.seed``; it stops at plateau_step when stuck."""
     torch.manual_seed(config.seed)
-    dataset = LeRobotDataset(dataset_dir)
-    cameras = policy_config.camera_names
-    bank = load_frames(dataset, cameras, policy_config.image_size, config.frames, progress)
-    seeded = BackboneConfig(**{**asdict(backbone_config), 'pretrained': None})
-    backbone = TinyBackbone(seeded, len(cameras), policy_config.image_size)
+    backbone = TinyBackbone(seeded, views, image_size)
     D = backbone.width
-    objective = _Objective(D, len(cameras), config)
+    objective = _Objective(D, views, config)
     probe = torch.randn(1, config.readouts, D) * 0.02
     before = image_sensitivity(backbone, bank, probe)
     backbone.requires_grad_(True)
@@ -158,6 +167,7 @@ def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConf
     optimizer = torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
     mean = (resize(bank.images, config.target_size).float() / 127.5 - 1.0).mean(0)
     target_var = float(_targets(bank.images[:512], config.target_size, mean).var())
+    check_plateau = config.steps > config.plateau_step
     losses: list[dict[str, float]] = []
     bar = _bar(config.steps, 'step', progress)
     g = torch.Generator().manual_seed(config.seed)
@@ -183,14 +193,64 @@ def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConf
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)
         optimizer.step()
-        if step % 50 == 0 or step == config.steps - 1:
+        if step % 50 == 0 or step == config.steps - 1 or step == config.plateau_step:
             losses.append({'step': step, 'image': image_loss.item(), 'carry': carry_loss.item()})
             bar.set_postfix(image=round(losses[-1]['image'], 3),
                             carry=round(losses[-1]['carry'], 3))
         bar.update(1)
+        if check_plateau and step == config.plateau_step:
+            plateau = plateau_image_loss(losses, config)
+            if plateau >= config.plateau_loss:
+                bar.close()
+                return _Attempt(backbone, probe, before, losses, plateau)
     bar.close()
+    return _Attempt(backbone, probe, before, losses, None)
+
+
+def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConfig,
+             config: PretrainConfig = PretrainConfig(), progress: bool = False
+             ) -> dict[str, Any]:
+    """Pretrain ``policy_config``'s tiny backbone on the dataset's frames; write ``out``.
+
+    A seed whose image loss stays at the mean frame is given up at plateau_step for the next
+    one (``config.restarts`` times); :raise PretrainError: when every seed stays there, and
+    nothing is written.
+    :return: what pretrain.json records.
+    """
+    backbone_config: BackboneConfig = policy_config.backbone
+    if backbone_config.kind != 'tiny':
+        raise PretrainError(f'only the tiny backbone is pretrained here, the config has '
+                            f'backbone.kind={backbone_config.kind!r}')
+    out = Path(out)
+    if (out / PRETRAINED_WEIGHTS).exists():
+        raise PretrainError(f'{out} already holds a pretrained backbone; choose another output')
+    start = time.monotonic()
+    dataset = LeRobotDataset(dataset_dir)
+    cameras = policy_config.camera_names
+    bank = load_frames(dataset, cameras, policy_config.image_size, config.frames, progress)
+    seeded = BackboneConfig(**{**asdict(backbone_config), 'pretrained': None})
+    given_up: list[dict[str, float]] = []
+    for restart in range(config.restarts + 1):
+        recipe = replace(config, seed=config.seed + restart)
+        attempt = _attempt(bank, seeded, len(cameras), policy_config.image_size, recipe,
+                           progress)
+        if attempt.plateau is None:
+            break
+        given_up.append({'seed': recipe.seed, 'plateau_image_loss': round(attempt.plateau, 4)})
+        log.warning('backbone pretraining, seed %d: the image loss is still %.2f at step %d '
+                    '(1.0 = the mean frame; a blind backbone)%s', recipe.seed, attempt.plateau,
+                    config.plateau_step,
+                    '' if restart == config.restarts else '; starting over with the next seed')
+    else:
+        raise PretrainError(
+            f'the image loss stayed at the mean frame (at least {config.plateau_loss} by step '
+            f'{config.plateau_step}) for seeds {[g["seed"] for g in given_up]} '
+            f'({[g["plateau_image_loss"] for g in given_up]}): the frozen backbone would not '
+            'see the images; try other --seed (a lower --lr did not help on the simulated '
+            'frames)')
+    backbone, before, losses = attempt.backbone, attempt.before, attempt.losses
     backbone.freeze()
-    after = image_sensitivity(backbone, bank, probe)
+    after = image_sensitivity(backbone, bank, attempt.probe)
     from safetensors.torch import save_file
     out.mkdir(parents=True, exist_ok=True)
     tmp = out / (PRETRAINED_WEIGHTS + '.tmp')
@@ -199,7 +259,8 @@ def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConf
     record = {
         'backbone': asdict(seeded),
         'camera_names': list(cameras), 'image_size': policy_config.image_size,
-        'recipe': asdict(config), 'dataset': str(dataset_dir),
+        'recipe': asdict(recipe), 'seeds_given_up': given_up,
+        'dataset': str(dataset_dir),
         'dataset_frames': dataset.num_frames, 'bank_frames': len(bank),
         'image_sensitivity': {'seeded_init': before, 'pretrained': after},
         'final_loss': losses[-1], 'losses': losses,

@@ -28,6 +28,14 @@ class PretrainConfig:
     carry_weight: float = 1.0
     frames: int = 8000           # the frame bank: this many frames, spread over every episode
     seed: int = 0
+    # Some seeds never leave the trivial solution, the mean frame (normalised image loss about
+    # 1.0), and the frozen backbone is then blind (BENCHMARKS.md, thirty-first attempt): a run
+    # whose image loss averages plateau_loss or more over the logged steps in
+    # (plateau_step / 2, plateau_step] stops there and starts over with the next seed, at most
+    # restarts times. Runs of plateau_step steps or fewer are not checked.
+    plateau_step: int = 500
+    plateau_loss: float = 0.85
+    restarts: int = 2
 
     def __post_init__(self) -> None:
         for name in ('steps', 'batch_size', 'readouts', 'decoded_readouts', 'target_size',
@@ -39,3 +47,6 @@ class PretrainConfig:
                                 f'readouts ({self.readouts})')
         if self.lr <= 0:
             raise PretrainError(f'lr must be > 0, got {self.lr}')
+        if self.plateau_step < 1 or self.restarts < 0:
+            raise PretrainError(f'need plateau_step >= 1 and restarts >= 0, got '
+                                f'{self.plateau_step}, {self.restarts}')

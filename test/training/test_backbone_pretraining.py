@@ -5,6 +5,7 @@ its weights load frozen into a policy, a checkpoint trained on it loads without 
 and bad inputs are clear errors that write nothing."""
 import json
 import shutil
+from dataclasses import replace
 
 import pytest
 import torch
@@ -14,7 +15,8 @@ from remem_vla_ros.cli.main import main
 from remem_vla_ros.model.checkpoint import CheckpointInfo, load_checkpoint, save_checkpoint
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
-from remem_vla_ros.training.backbone_pretraining import pretrain
+from remem_vla_ros.training import backbone_pretraining
+from remem_vla_ros.training.backbone_pretraining import plateau_image_loss, pretrain
 from remem_vla_ros.training.pretrain_config import PretrainConfig, PretrainError
 
 # A few hundred small steps: the image loss needs them before the outputs follow the frames.
@@ -41,6 +43,7 @@ def test_pretraining_makes_the_query_outputs_depend_on_the_frame(pretrained):
     first, last = record['losses'][0], record['final_loss']
     assert last['image'] < first['image'] and last['carry'] < 0.5 * first['carry']
     assert json.loads((path / 'pretrain.json').read_text())['recipe']['steps'] == 300
+    assert record['seeds_given_up'] == [] and record['recipe']['seed'] == 0
 
 
 def test_a_policy_loads_the_pretrained_backbone_frozen_and_its_checkpoint_needs_no_directory(
@@ -124,3 +127,56 @@ def test_model_options_reshape_the_pretrained_backbone(tmp_path, capsys):
                  '--model-option', 'backbone.patch=8', '--no-progress']) == 1
     assert "unknown config key 'backbone.patch'" in capsys.readouterr().err
     assert not (tmp_path / 'c').exists()
+
+
+# Logged image losses (steps 300-500) of three 128-wide pretrainings on the simulated frames
+# (BENCHMARKS.md, thirty-first attempt): spatial frames with seed 0, whose backbone came out
+# blind (the policy on it 0 of 60, never picking the block), the same with seed 1, and the
+# spatial and visual frames together with seed 0.
+STUCK_SPATIAL_SEED0 = [0.987, 1.194, 0.922, 1.201, 0.99]
+LEARNING_SPATIAL_SEED1 = [0.647, 0.594, 0.514, 0.541, 0.525]
+LEARNING_JOINT_SEED0 = [0.589, 0.52, 0.45, 0.47, 0.41]
+
+
+def test_the_plateau_window_tells_a_blind_run_from_a_learning_one():
+    config = PretrainConfig()
+
+    def logged(images):
+        return ([{'step': s, 'image': 1.1, 'carry': 1.0} for s in (0, 50, 100, 150, 200, 250)]
+                + [{'step': 300 + 50 * i, 'image': v, 'carry': 0.1}
+                   for i, v in enumerate(images)])
+    assert plateau_image_loss(logged(STUCK_SPATIAL_SEED0), config) >= config.plateau_loss
+    assert plateau_image_loss(logged(LEARNING_SPATIAL_SEED1), config) < config.plateau_loss
+    assert plateau_image_loss(logged(LEARNING_JOINT_SEED0), config) < config.plateau_loss
+    with pytest.raises(PretrainError, match='plateau_step'):
+        PretrainConfig(plateau_step=0)
+
+
+SHORT = PretrainConfig(steps=30, batch_size=4, frames=32, readouts=4, decoded_readouts=2,
+                       plateau_step=10, restarts=1)
+
+
+def test_a_seed_stuck_at_the_mean_frame_is_given_up_for_the_next(tmp_path, monkeypatch):
+    dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5), size=32)
+    calls = []
+
+    def first_stuck(losses, config):
+        calls.append(config.seed)
+        return 1.0 if len(calls) == 1 else 0.1
+    monkeypatch.setattr(backbone_pretraining, 'plateau_image_loss', first_stuck)
+    record = pretrain(dataset, tmp_path / 'b', preset('tiny').replace(**SHORT_TEXT), SHORT)
+    assert calls == [0, 1]
+    assert record['seeds_given_up'] == [{'seed': 0, 'plateau_image_loss': 1.0}]
+    assert record['recipe']['seed'] == 1 and record['final_loss']['step'] == 29
+    assert (tmp_path / 'b' / 'backbone.safetensors').is_file()
+
+
+def test_when_every_seed_stays_at_the_mean_frame_it_is_a_clear_error_that_writes_nothing(
+        tmp_path, caplog):
+    dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5), size=32)
+    never = replace(SHORT, plateau_loss=0.0)        # any loss counts as the mean frame's
+    with pytest.raises(PretrainError, match=r'stayed at the mean frame .* seeds \[0, 1\]'):
+        pretrain(dataset, tmp_path / 'b', preset('tiny').replace(**SHORT_TEXT), never)
+    assert not (tmp_path / 'b').exists()
+    assert 'seed 0: the image loss is still' in caplog.text
+    assert 'starting over with the next seed' in caplog.text
