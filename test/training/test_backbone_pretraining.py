@@ -129,13 +129,13 @@ def test_model_options_reshape_the_pretrained_backbone(tmp_path, capsys):
     assert not (tmp_path / 'c').exists()
 
 
-# Logged image losses (steps 300-500) of three 128-wide pretrainings on the simulated frames
-# (BENCHMARKS.md, thirty-first attempt): spatial frames with seed 0, whose backbone came out
-# blind (the policy on it 0 of 60, never picking the block), the same with seed 1, and the
-# spatial and visual frames together with seed 0.
-STUCK_SPATIAL_SEED0 = [0.987, 1.194, 0.922, 1.201, 0.99]
-LEARNING_SPATIAL_SEED1 = [0.647, 0.594, 0.514, 0.541, 0.525]
-LEARNING_JOINT_SEED0 = [0.589, 0.52, 0.45, 0.47, 0.41]
+# Logged image losses (steps 300-500, from their pretrain.json) of 128-wide pretrainings on the
+# simulated frames (BENCHMARKS.md, thirty-first attempt): 3,000 steps on spatial frames, seed 0,
+# whose backbone came out blind (the policy on it 0 of 60, never picking the block); 600 steps on
+# the same frames with seed 1, which learnt; 3,000 steps on spatial and visual frames, seed 0.
+STUCK_SPATIAL_SEED0 = [1.072, 1.131, 0.979, 1.071, 1.001]
+LEARNING_SPATIAL_SEED1 = [0.647, 0.557, 0.514, 0.5, 0.525]
+LEARNING_JOINT_SEED0 = [0.589, 0.507, 0.518, 0.447, 0.387]
 
 
 def test_the_plateau_window_tells_a_blind_run_from_a_learning_one():
