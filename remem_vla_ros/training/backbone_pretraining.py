@@ -153,9 +153,10 @@ class _Attempt:
     plateau: float | None           # the plateau window's image loss where it stopped there
 
 
-def _attempt(bank: FrameBank, seeded: BackboneConfig, views: int, image_size: int,
-             config: PretrainConfig, progress: bool) -> _Attempt:
-    """One pretraining run from ``config.seed``; it stops at plateau_step when stuck."""
+def _attempt(bank: FrameBank, mean: torch.Tensor, seeded: BackboneConfig, views: int,
+             image_size: int, config: PretrainConfig, progress: bool) -> _Attempt:
+    """One pretraining run from ``config.seed``, ``mean`` the bank's mean frame at the target
+    size; it stops at plateau_step when stuck."""
     torch.manual_seed(config.seed)
     backbone = TinyBackbone(seeded, views, image_size)
     D = backbone.width
@@ -165,7 +166,6 @@ def _attempt(bank: FrameBank, seeded: BackboneConfig, views: int, image_size: in
     backbone.requires_grad_(True)
     params = [*backbone.parameters(), *objective.parameters()]
     optimizer = torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
-    mean = (resize(bank.images, config.target_size).float() / 127.5 - 1.0).mean(0)
     target_var = float(_targets(bank.images[:512], config.target_size, mean).var())
     check_plateau = config.steps > config.plateau_step
     losses: list[dict[str, float]] = []
@@ -229,10 +229,12 @@ def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConf
     cameras = policy_config.camera_names
     bank = load_frames(dataset, cameras, policy_config.image_size, config.frames, progress)
     seeded = BackboneConfig(**{**asdict(backbone_config), 'pretrained': None})
+    # The same for every seed: the frame each target is taken relative to.
+    mean = (resize(bank.images, config.target_size).float() / 127.5 - 1.0).mean(0)
     given_up: list[dict[str, float]] = []
     for restart in range(config.restarts + 1):
         recipe = replace(config, seed=config.seed + restart)
-        attempt = _attempt(bank, seeded, len(cameras), policy_config.image_size, recipe,
+        attempt = _attempt(bank, mean, seeded, len(cameras), policy_config.image_size, recipe,
                            progress)
         if attempt.plateau is None:
             break
