@@ -421,29 +421,30 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
 def _probe(args: argparse.Namespace) -> int:
     import json
 
-    from remem_vla_ros.experiments.pad_probe import probe
-    from remem_vla_ros.experiments.readout_probe import readout_probe
+    from remem_vla_ros.experiments.pad_probe import TASKS as FIRST_FRAME_TASKS, probe
+    from remem_vla_ros.experiments.readout_probe import PROBED, readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
     if args.decision_tick is None and args.closed_loop:
         print('remem-vla probe: --closed-loop needs --decision-tick T (the tick it compares)',
               file=sys.stderr)
         return 2
-    if args.decision_tick is None and args.task != 'spatial':
-        print(f'remem-vla probe: the first-frame probe is the spatial task\'s; give '
-              f'--decision-tick T for the read-out probe on {args.task}', file=sys.stderr)
+    if args.decision_tick is None and args.task not in FIRST_FRAME_TASKS:
+        print(f'remem-vla probe: the first-frame probe is for {" and ".join(FIRST_FRAME_TASKS)} '
+              f'(the block on its start pad); give --decision-tick T for the read-out probe on '
+              f'{args.task}', file=sys.stderr)
+        return 2
+    if args.decision_tick is not None and args.task not in PROBED:
+        print(f'remem-vla probe: the read-out probe knows {" and ".join(PROBED)}, not '
+              f'{args.task}', file=sys.stderr)
         return 2
     if not _execute_ticks_valid(args, 'probe') or not _ddim_steps_valid(args, 'probe'):
-        return 2
-    if args.task_option and args.decision_tick is None:
-        print('remem-vla probe: --task-option is for the read-out probe: give --decision-tick T',
-              file=sys.stderr)
         return 2
     options = _checked_options(args.task, args.task_option, args.seed, 'probe')
     if options is None:
         return 2
     try:
         if args.decision_tick is None:
-            report = probe(args.checkpoint, args.seed, args.draws)
+            report = probe(args.checkpoint, args.seed, args.draws, args.task, options)
         else:
             report = readout_probe(args.checkpoint, args.decision_tick, args.per_answer,
                                    args.seed, progress=not args.no_progress,
@@ -888,8 +889,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     probe = sub.add_parser(
         'probe', help='does the policy see the block? its first chunk per spatial start pad',
-        description='Render the spatial task\'s first frame for each start pad (only the block '
-                    'differs) and print JSON: how much the pads differ, relative to the norm, in '
+        description='Render the first frame of --task (spatial, or long_horizon with its cue '
+                    'and block order the seed\'s or the --task-option\'s) for each start pad '
+                    '(only the block differs) and print JSON: how much the pads differ, relative to the norm, in '
                     'the backbone\'s outputs at the action queries, the connector\'s action '
                     'features and the action head\'s condition; and joint 0 at the end of the '
                     'first chunk per pad (mean and spread over noise draws) beside the expert\'s. '
@@ -916,8 +918,10 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
     probe.add_argument('--decision-tick', type=int, metavar='T',
                        help='the read-out probe at policy tick T (10 Hz) instead')
-    probe.add_argument('--task', choices=('spatial', 'visual'), default='spatial',
-                       help='read-out probe: the task (spatial)')
+    probe.add_argument('--task', choices=('spatial', 'visual', 'long_horizon'),
+                       default='spatial',
+                       help='the task (spatial); the first-frame probe takes spatial or '
+                            'long_horizon, the read-out probe spatial or visual')
     probe.add_argument('--per-answer', '--per-pad', type=int, default=20, dest='per_answer',
                        help='read-out probe: episodes per answer, e.g. per start pad (20)')
     probe.add_argument('--closed-loop', type=int, default=0, metavar='N',
@@ -928,7 +932,7 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
                        help='a task option every probe episode is played with, repeatable, '
                             'e.g. cue_s=10 (visual: the light on through the decision); not the '
-                            'ones the probe balances (spatial start_pad; visual cue). Visual '
+                            'ones the probe balances (start_pad; visual cue). Visual '
                             'order=red,green,yellow fixes the block order: the cue is then the '
                             'one label (as checkpoints/tiny-memory-visual was trained)')
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')

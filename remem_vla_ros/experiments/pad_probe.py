@@ -3,8 +3,10 @@
 """``remem-vla probe``: does the policy see where the block is, and where is it lost if not?
 
 The spatial task's first frame differs between its three start pads only in where the block
-stands; the expert's first seconds go to that pad. For a checkpoint, this renders that frame per
-pad and reports, per stage, how much the pads differ relative to the stage's norm:
+stands; the expert's first seconds go to that pad. So does long_horizon's, with the cue light
+and the three coloured blocks in view as well (the cue and the block order are the seed's or the
+options', the same for every pad). For a checkpoint, this renders that frame per pad and
+reports, per stage, how much the pads differ relative to the stage's norm:
 
     backbone rows at the action queries -> connector action features -> the action head's
     condition -> the first chunk (joint 0 at the chunk's last step, over noise draws)
@@ -27,6 +29,7 @@ from typing import Any
 import numpy as np
 
 PADS = ('left', 'middle', 'right')
+TASKS = ('spatial', 'long_horizon')    # the tasks whose first frame shows the block on its pad
 
 
 def _relative(rows) -> list[float]:
@@ -38,7 +41,8 @@ def _relative(rows) -> list[float]:
             for i in range(1, rows.shape[0])]
 
 
-def expert_joint0(seed: int, pad: str, at_s: float) -> float:
+def expert_joint0(seed: int, pad: str, at_s: float, task: str = 'spatial',
+                  options: dict[str, Any] | None = None) -> float:
     """The expert's joint 0 at ``at_s`` into the episode, in the kinematic fast mode."""
     from remem_vla_ros.sim.evaluation import run_episode
     seen: list[float] = []
@@ -47,7 +51,7 @@ def expert_joint0(seed: int, pad: str, at_s: float) -> float:
         if not seen and t + 1e-9 >= at_s:
             seen.append(float(state.positions[0]))
 
-    run_episode('spatial', seed, 'expert', {'start_pad': pad}, observer=observer)
+    run_episode(task, seed, 'expert', {**(options or {}), 'start_pad': pad}, observer=observer)
     return seen[0]
 
 
@@ -61,7 +65,13 @@ def as_stored(rgb: np.ndarray) -> np.ndarray:
     return decode_bytes(encode(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), 'jpeg', JPEG_QUALITY))
 
 
-def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any]:
+def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spatial',
+          options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The report for ``task`` (one of TASKS) played with ``options`` (not ``start_pad``,
+    which the probe varies).
+
+    :raises ValueError: another task, or ``start_pad`` among the options.
+    """
     import torch
 
     from remem_vla_ros.model.checkpoint import load_checkpoint
@@ -70,12 +80,18 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
     from remem_vla_ros.sim.tasks import HOME
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
+    if task not in TASKS:
+        raise ValueError(f'the first-frame probe shows the block on its pad: task is one of '
+                         f'{", ".join(TASKS)}, not {task!r}')
+    options = dict(options or {})
+    if 'start_pad' in options:
+        raise ValueError('the first-frame probe plays every start_pad; do not fix it')
     policy, info = load_checkpoint(checkpoint)
     config = policy.config
     kinematics = UR5Kinematics()
     images, stored, instructions = [], [], []
     for pad in PADS:
-        scene = Scene(kinematics, 'spatial', seed, {'start_pad': pad})
+        scene = Scene(kinematics, task, seed, {**options, 'start_pad': pad})
         frames = scene.frames()
         images.append(np.stack([frames[c] for c in config.camera_names]))
         stored.append(np.stack([as_stored(frames[c]) for c in config.camera_names]))
@@ -111,13 +127,14 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8) -> dict[str, Any
                        'policy_spread': round(float(joint0.std()), 3),
                        'policy_mean_stored_frame': round(float(first_joint0(stored, i).mean()),
                                                          3),
-                       'expert': round(expert_joint0(seed, pad, at_s), 3)}
+                       'expert': round(expert_joint0(seed, pad, at_s, task, options), 3)}
     means = np.array([chunks[p]['policy_mean'] for p in PADS])
     codec_gap = max(abs(chunks[p]['policy_mean'] - chunks[p]['policy_mean_stored_frame'])
                     for p in PADS)
     expert = np.array([chunks[p]['expert'] for p in PADS])
     return {
-        'checkpoint': str(checkpoint), 'seed': seed, 'draws': draws,
+        'checkpoint': str(checkpoint), 'task': task, 'options': options, 'seed': seed,
+        'draws': draws,
         'backbone': config.backbone.identity,
         'pad_difference_vs_left': {           # middle, right
             'backbone_action_rows': _relative(trace['backbone'][:, :config.queries.num_action]),

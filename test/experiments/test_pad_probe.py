@@ -1,6 +1,6 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""remem-vla probe: per stage, how much the spatial task's three start pads differ."""
+"""remem-vla probe: per stage, how much the three start pads differ (spatial, long_horizon)."""
 import json
 
 import numpy as np
@@ -35,6 +35,32 @@ def test_the_probe_reports_every_stage_and_the_expert_separates_the_pads(tmp_pat
     assert set(memory) == {'after_6_ticks', 'after_31_ticks'}
     assert max(memory['after_6_ticks']['frame']) < 0.01
     assert max(memory['after_31_ticks']['chunk']) < 0.01
+
+
+def test_long_horizon_varies_the_pad_alone_and_keeps_the_cue_and_the_order(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'long_horizon', '--draws',
+                 '2', '--task-option', 'cue=green', '--task-option',
+                 'order=red,green,yellow']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['task'] == 'long_horizon'
+    assert report['options'] == {'cue': 'green', 'order': 'red,green,yellow'}
+    # Its expert's first 2 s go to READY (on the way to every pad), yet by the first chunk's
+    # end (2.9 s) it is on its way to three places (-0.02, -0.23, -0.43 rad).
+    chunks = report['joint0_at_chunk_end']
+    experts = [chunks[p]['expert'] for p in ('left', 'middle', 'right')]
+    assert max(experts) - min(experts) > 0.2
+    assert max(report['pad_difference_vs_left']['backbone_action_rows']) < 0.01
+
+
+def test_the_frames_differ_only_where_the_block_stands():
+    from remem_vla_ros.sim.scene import Scene
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+    options = {'cue': 'green', 'order': 'red,green,yellow'}
+    views = [Scene(UR5Kinematics(), 'long_horizon', 100_000, {**options, 'start_pad': pad})
+             .frames()['third_person'] for pad in ('left', 'middle', 'right')]
+    changed = np.any(views[0] != views[2], axis=-1)
+    assert 0 < changed.mean() < 0.05        # the block, a few percent of the view
 
 
 def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):

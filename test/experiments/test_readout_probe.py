@@ -220,7 +220,7 @@ def test_the_visual_probe_reads_the_cue_and_the_slot(tmp_path, capsys):
     assert episode['seed'] == 100000 and {'cue', 'slot', 'success'} <= set(episode)
     assert set(report['closed_loop']['stages']['action_condition']) == {'cue', 'left_block',
                                                                          'slot'}
-    # The first-frame probe renders spatial pads only.
+    # The first-frame probe renders the start pads, which visual has not.
     assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'visual']) == 2
     assert 'give --decision-tick T' in capsys.readouterr().err
 
@@ -284,15 +284,21 @@ def test_with_the_block_order_fixed_the_visual_probe_reads_the_cue_alone(tmp_pat
         capsys.readouterr().err
 
 
-def test_task_options_the_probe_balances_or_without_a_decision_tick_are_refused(tmp_path,
-                                                                                capsys):
+def test_task_options_the_probe_balances_or_the_task_lacks_are_refused(tmp_path, capsys):
     checkpoint = str(tiny_checkpoint(tmp_path / 'ckpt'))
     assert main(['probe', '--checkpoint', checkpoint, '--task', 'visual', '--decision-tick',
                  '2', '--task-option', 'cue=red', '--no-progress']) == 1
     assert "sets visual's cue, order itself, to balance its labels: drop the task option(s) " \
         'cue' in capsys.readouterr().err
+    # The first-frame probe takes the task's options, but not the start pad it varies.
     assert main(['probe', '--checkpoint', checkpoint, '--task-option', 'cue_s=10']) == 2
-    assert '--task-option is for the read-out probe' in capsys.readouterr().err
+    assert 'task spatial has no option cue_s' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', checkpoint, '--task-option', 'start_pad=left']) == 1
+    assert 'plays every start_pad' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', checkpoint, '--task', 'long_horizon',
+                 '--decision-tick', '2']) == 2
+    assert 'the read-out probe knows spatial and visual, not long_horizon' in \
+        capsys.readouterr().err
     assert main(['probe', '--checkpoint', checkpoint, '--task', 'visual', '--decision-tick',
                  '2', '--task-option', 'cue_s=99']) == 2
     assert 'task option cue_s must be in [0.2, 10], got 99.0' in capsys.readouterr().err
