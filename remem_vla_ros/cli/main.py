@@ -96,6 +96,18 @@ def _checked_options(task: str, items: list[str], seed: int, command: str) -> di
     return options
 
 
+def _checkpoint_readable(checkpoint: str, command: str) -> bool:
+    """``checkpoint`` is a checkpoint directory (reported in one line if not), checked before
+    any episode is run or output written."""
+    from remem_vla_ros.model.checkpoint import CheckpointError, read_info
+    try:
+        read_info(checkpoint)
+    except CheckpointError as error:
+        print(f'remem-vla {command}: {error}', file=sys.stderr)
+        return False
+    return True
+
+
 def _execute_ticks_valid(args: argparse.Namespace, command: str) -> bool:
     """--execute-ticks is unset or >= 1 (reported if not)."""
     if args.execute_ticks is not None and args.execute_ticks < 1:
@@ -318,6 +330,9 @@ def _eval(args: argparse.Namespace) -> int:
     options = _task_options(args, 'eval')
     if options is None:
         return 2
+    # Checked here: in ros mode policy_node loads it, in another process.
+    if args.checkpoint and not _checkpoint_readable(args.checkpoint, 'eval'):
+        return 1
     extra = {}
     if args.mode == 'ros':
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run
@@ -535,6 +550,8 @@ def _inspect(args: argparse.Namespace) -> int:
         return 2
     if not (_execute_ticks_valid(args, 'inspect') and _ddim_steps_valid(args, 'inspect')):
         return 2
+    if not _checkpoint_readable(args.checkpoint, 'inspect'):
+        return 1
     report = inspect(args.checkpoint, args.task, args.seed, Path(args.out), options,
                      args.max_duration, execute_ticks=args.execute_ticks,
                      ddim_steps=args.ddim_steps or 0)

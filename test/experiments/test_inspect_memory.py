@@ -33,3 +33,11 @@ def test_bad_control_options_are_refused_before_the_episode(tmp_path, capsys):
                      '--out', str(tmp_path / 'out')]) == 2
         assert message in capsys.readouterr().err
         assert not (tmp_path / 'out').exists()
+
+
+def test_a_directory_that_is_not_a_checkpoint_is_one_line_and_writes_nothing(tmp_path, capsys):
+    assert main(['inspect', '--checkpoint', str(tmp_path / 'nothing'), '--task', 'temporal',
+                 '--out', str(tmp_path / 'out')]) == 1
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f'remem-vla inspect: {tmp_path / "nothing"} is not a checkpoint: config.json not found']
+    assert not (tmp_path / 'out').exists()

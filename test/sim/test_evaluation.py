@@ -265,6 +265,14 @@ def test_bad_task_options_are_refused_before_any_work(tmp_path, capsys):
                  '0', '--json', str(tmp_path / 'r.json')]) == 2
     assert '--execute-ticks must be >= 1' in capsys.readouterr().err
     assert not (tmp_path / 'r.json').exists()
+    # A checkpoint directory that is not one (a typo in the step number) is one line, no trace.
+    for mode in ('fast', 'ros'):
+        assert main(['eval', '--checkpoint', str(tmp_path / 'step-00012000'), '--task',
+                     'spatial', '--mode', mode, '--json', str(tmp_path / 'r.json')]) == 1
+        assert capsys.readouterr().err.strip().splitlines() == [
+            f'remem-vla eval: {tmp_path / "step-00012000"} is not a checkpoint: config.json '
+            'not found']
+        assert not (tmp_path / 'r.json').exists()
 
 
 @pytest.mark.parametrize('task', ['spatial', 'temporal'])
