@@ -905,13 +905,14 @@ def build_parser() -> argparse.ArgumentParser:
     pre.set_defaults(func=_pretrain_backbone)
 
     probe = sub.add_parser(
-        'probe', help='does the policy see the block? its first chunk per spatial start pad',
+        'probe', help='does the policy see the block? its first chunk per start pad',
         description='Render the first frame of --task (spatial, or long_horizon with its cue '
                     'and block order the seed\'s or the --task-option\'s) for each start pad '
-                    '(only the block differs) and print JSON: how much the pads differ, relative to the norm, in '
-                    'the backbone\'s outputs at the action queries, the connector\'s action '
-                    'features and the action head\'s condition; and joint 0 at the end of the '
-                    'first chunk per pad (mean and spread over noise draws) beside the expert\'s. '
+                    '(only the block differs) and print JSON: how much the pads differ, '
+                    'relative to the norm, in the backbone\'s outputs at the action queries, the '
+                    'connector\'s action features and the action head\'s condition; and joint 0 '
+                    'at the end of the first chunk per pad (mean and spread over noise draws) '
+                    'beside the expert\'s. '
                     'between_pad_range_ratio 1 = the chunks separate the pads as the expert '
                     'does; 0 = the policy ignores where the block is. With --decision-tick T: '
                     'feed the policy perturbed expert episodes of --task (--per-answer of each '
