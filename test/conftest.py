@@ -7,6 +7,10 @@
 - ``ros``: an in-process probe node on a private rclpy Context with its own executor.
 - ``launch``: starts installed executables as processes, keeps their logs, always stops them,
   and prints their logs when the test failed.
+- One torch thread per process (OMP_NUM_THREADS=1 unless set), inherited by every child: the
+  tiny presets gain nothing from more, and the tests that run two processes side by side (the
+  ablation's jobs, a graph's nodes) on a 2-core machine otherwise oversubscribe it. A CI run
+  beside one other process timed out the ablation test at 300 s that way (57 s with one).
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from remem_vla_ros.ros.processes import isolate_ros_graph, NodeProcess
 
 # Before any rclpy import: the graph of this session stays on loopback in its own domain.
 DOMAIN_ID = isolate_ros_graph()
+os.environ.setdefault('OMP_NUM_THREADS', '1')     # before torch is imported (nothing has yet)
 
 from remem_vla_ros.ros.graph import spin_until  # noqa: E402  (imports rclpy)
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='remem_vla_ros_roslog_'))
