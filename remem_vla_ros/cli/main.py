@@ -131,7 +131,7 @@ def _ddim_steps_valid(args: argparse.Namespace, command: str,
         try:
             head = read_info(checkpoint).config.action_head
         except (CheckpointError, OSError):
-            pass            # a missing or bad checkpoint is reported where it is loaded
+            pass            # reported by _checkpoint_readable, or where it is loaded
     if not (head.fits_ddim_steps(args.ddim_steps) if head else args.ddim_steps >= 1):
         bound = f'in [1, {head.train_steps}] (the checkpoint\'s DDPM timesteps)' if head \
             else '>= 1'
