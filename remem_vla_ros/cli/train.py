@@ -24,6 +24,10 @@ overrides (key=value, any field of the preset; model.* overrides the model prese
   stagger_slots=false             all slots start their first episode together (default: slot i
                                   first walks a lead-in of i/B of an episode, so the slots' phases
                                   stay spread over episodes of one length)
+  resume=true steps=32000         go on from OUT's newest checkpoint to step 32000: the cosine
+                                  is stretched over the new steps, so the rate jumps back up
+                                  (the log says from what to what); steps below the checkpoint's
+                                  step are refused
   init=DIR                        fine-tune: start from the weights of checkpoint DIR (same
                                   model config; fresh optimizer, schedule and stream)
   policy_action_weight=0          action-loss weight of frames the policy drove (takeover demos,

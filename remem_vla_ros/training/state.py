@@ -58,4 +58,5 @@ def load_training_state(directory: Path, optimizer: torch.optim.Optimizer, sched
     memory = MemoryState(**{name: tensors[f'memory.{rank}.{name}'].to(device)
                             for name in MEMORY_FIELDS})
     return {'step': meta['step'], 'memory': memory, 'stream': meta['streams'][rank],
-            'rng': tensors[f'rng.{rank}'], 'ranks': meta['ranks']}
+            'rng': tensors[f'rng.{rank}'], 'ranks': meta['ranks'],
+            'config': meta.get('config') or {}}

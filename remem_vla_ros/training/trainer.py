@@ -40,6 +40,8 @@ from remem_vla_ros.training.state import load_training_state, save_training_stat
 log = logging.getLogger(__name__)
 CHECKPOINTS = 'checkpoints'
 METRICS = 'metrics.jsonl'
+# The config keys the learning-rate schedule reads: resume=true may change them.
+SCHEDULE_KEYS = ('steps', 'lr', 'lr_min', 'warmup_steps')
 
 
 class TrainError(RuntimeError):
@@ -265,6 +267,10 @@ class Trainer:
             raise TrainError(f'{directory} was written by {state["ranks"]} ranks, this run has '
                              f'{self.world.size}: resume with the same number of processes')
         self.step = state['step']
+        if self.step > self.config.steps:
+            raise TrainError(f'{directory} is at step {self.step}, past steps='
+                             f'{self.config.steps}: give steps > {self.step} to train on')
+        self._resume_schedule(state['config'])
         self.memory = state['memory']
         self.stream.load_state_dict(state['stream'])
         torch.set_rng_state(state['rng'])
@@ -280,6 +286,23 @@ class Trainer:
                 log.info('replay_frames: %s has no replay ring (a run without replay wrote '
                          'it), so the ring starts empty and this resumed run is not '
                          'bit-identical to an uninterrupted one', directory)
+
+    def _resume_schedule(self, saved: dict[str, Any]) -> None:
+        """The schedule of this run's config from the resumed step on. The scheduler's
+        saved state holds the lr the run started with (``base_lrs``), which would override
+        a changed ``lr``; a changed ``steps`` stretches the cosine, so the rate jumps back up
+        (a warm restart): both are said in the log."""
+        c = self.config
+        rate = c.lr * lr_factor(self.step, c.steps, c.warmup_steps, c.lr, c.lr_min)
+        before = self.optimizer.param_groups[0]['lr']
+        self.scheduler.base_lrs = [c.lr] * len(self.optimizer.param_groups)
+        for group in self.optimizer.param_groups:
+            group['lr'] = rate
+        changed = [f'{key} {saved[key]} -> {getattr(c, key)}' for key in SCHEDULE_KEYS
+                   if key in saved and saved[key] != getattr(c, key)]
+        if changed:
+            log.info('resumed with another schedule (%s): the learning rate at step %d is '
+                     '%.3g, was %.3g', ', '.join(changed), self.step, rate, before)
 
     def _info(self) -> CheckpointInfo:
         joints = self.joint_names or CheckpointInfo(self.policy_config).joint_names

@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The trainer: loss falls, resets give fresh memory, exact resume, clear errors before step 1."""
 import json
+import logging
 import os
 import shutil
 
@@ -14,6 +15,7 @@ from remem_vla_ros.model.backbones.tiny import PRETRAINED_WEIGHTS
 from remem_vla_ros.model.checkpoint import load_checkpoint
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.training.config import TrainConfigError, load_train_config
+from remem_vla_ros.training.schedule import lr_factor
 from remem_vla_ros.training.trainer import Trainer, TrainError
 from fake_dataset import write_dataset
 
@@ -160,6 +162,30 @@ def test_resume_is_exact(dataset, tmp_path, extra):
     with pytest.raises(TrainError, match='model config differs'):
         Trainer(config(dataset, tmp_path / 'resumed', 'resume=true',
                        'model.memory.frame_beta=0.9'))
+
+
+def test_resume_with_more_steps_runs_the_new_schedule_and_fewer_are_refused(dataset, tmp_path,
+                                                                          caplog):
+    run = tmp_path / 'run'
+    Trainer(config(dataset, run, 'checkpoint_every=2', 'lr=1e-3', 'lr_min=1e-5')).fit()
+    # Longer, at another peak rate: the rate from step 4 on is the new schedule's, not the
+    # saved one's (the scheduler's state holds the first run's lr as its base).
+    with caplog.at_level(logging.INFO, logger='remem_vla_ros.training.trainer'):
+        longer = Trainer(config(dataset, run, 'resume=true', 'steps=8', 'lr=2e-3',
+                                'lr_min=1e-5', 'log_every=1'))
+    assert longer.step == 4
+    rate = [2e-3 * lr_factor(s, 8, 0, 2e-3, 1e-5) for s in range(9)]
+    assert longer.optimizer.param_groups[0]['lr'] == pytest.approx(rate[4])
+    assert 'steps 4 -> 8, lr 0.001 -> 0.002' in caplog.text
+    longer.fit()
+    rows = [json.loads(line) for line in (run / 'metrics.jsonl').read_text().splitlines()]
+    # Each row logs the rate of the step after it.
+    assert [r['lr'] for r in rows if r['step'] > 4] == pytest.approx(rate[5:])
+    # Resuming the step-8 run with steps=6 asks to train backwards: refused, nothing written.
+    before = sorted(p.name for p in (run / 'checkpoints').iterdir())
+    with pytest.raises(TrainError, match='at step 8, past steps=6: give steps > 8'):
+        Trainer(config(dataset, run, 'resume=true', 'steps=6'))
+    assert sorted(p.name for p in (run / 'checkpoints').iterdir()) == before
 
 
 def test_init_starts_a_new_run_from_a_checkpoints_weights(dataset, tmp_path):
