@@ -756,7 +756,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = sub.add_parser(
         'eval', help='closed-loop evaluation on a simulated memory task',
         description='Run closed-loop episodes (consecutive seeds) and report the success rate '
-                    'with a 95 %% Wilson interval and each episode\'s outcome and failure '
+                    'with a 95 % Wilson interval and each episode\'s outcome and failure '
                     'cause, against the task\'s chance level (what a memoryless policy can '
                     'score). Mode fast: the same core classes as the ROS graph (mock arm JTC '
                     'emulation, scene, PolicyRunner + PolicyController) in-process on a '
