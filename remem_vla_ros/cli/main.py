@@ -422,7 +422,9 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
             overrides[key] = yaml.safe_load(value)
         policy_config = preset(args.preset).replace(**overrides)
         config = PretrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
-                                frames=args.frames, seed=args.seed)
+                                frames=args.frames, seed=args.seed,
+                                opening_frames=args.opening_frames,
+                                opening_share=args.opening_share)
         record = pretrain(args.dataset, args.out, policy_config, config,
                           progress=not args.no_progress)
     except (ConfigError, PretrainError, FileNotFoundError) as error:
@@ -900,6 +902,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f'peak learning rate, cosine ({recipe.lr:g})')
     pre.add_argument('--frames', type=int, default=recipe.frames,
                      help=f'frames held in memory, spread over all episodes ({recipe.frames})')
+    pre.add_argument('--opening-frames', type=int, default=recipe.opening_frames,
+                     metavar='N', help='with --opening-share: the first N frames of every '
+                     'episode, where a memory task shows what is to be remembered (the cue '
+                     'light, the start pad)')
+    pre.add_argument('--opening-share', type=float, default=recipe.opening_share,
+                     metavar='F', help='the share of the frames held drawn from the episodes\' '
+                     'openings (--opening-frames) instead of spread over them; 0 (default): '
+                     'none')
     pre.add_argument('--seed', type=int, default=recipe.seed, help=f'seed ({recipe.seed})')
     pre.add_argument('--no-progress', action='store_true', help='no progress bars')
     pre.set_defaults(func=_pretrain_backbone)

@@ -39,6 +39,7 @@ import logging
 import math
 import platform
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -67,38 +68,59 @@ class FrameBank:
     images: torch.Tensor        # (N, V, S, S, 3) uint8
     instructions: list[str]     # (N,)
     episodes: np.ndarray        # (N,) the episode each frame came from
+    indices: np.ndarray         # (N,) its index in that episode
 
     def __len__(self) -> int:
         return self.images.shape[0]
 
 
+def _evenly(count: int, lengths: list[int]) -> list[Counter]:
+    """Per episode, how often each of its frames is among ``count`` frames at evenly spaced
+    indices of the episodes' ``lengths`` laid end to end."""
+    total = sum(lengths)
+    stride = max(1, total // max(count, 1))
+    picks, index = [], 0
+    for length in lengths:
+        picks.append(Counter(range((-index) % stride, length, stride)))
+        index += length
+    return picks
+
+
 def load_frames(dataset: LeRobotDataset, cameras: tuple[str, ...], image_size: int,
-                count: int, progress: bool = False) -> FrameBank:
+                count: int, progress: bool = False, opening_frames: int = 0,
+                opening_share: float = 0.0) -> FrameBank:
     """``count`` frames at evenly spaced indices of the whole dataset (every episode gets its
-    share, start to end), decoded and resized to ``image_size``."""
+    share, start to end), decoded and resized to ``image_size``; with ``opening_share`` > 0
+    that share of them evenly spaced over every episode's first ``opening_frames`` frames
+    instead (a frame drawn by both is in the bank twice)."""
     missing = [c for c in cameras if c not in dataset.camera_names]
     if missing:
         raise PretrainError(f'{dataset.root} has cameras {dataset.camera_names}; the policy '
                             f'config needs {list(cameras)} (missing {missing})')
-    total = dataset.num_frames
-    if total == 0:
+    if dataset.num_frames == 0:
         raise PretrainError(f'{dataset.root} has no frames')
-    stride = max(1, total // count)
-    images, instructions, episodes = [], [], []
-    index = 0
+    lengths = [dataset.episode_length(e) for e in range(dataset.num_episodes)]
+    opening = round(count * opening_share) if opening_frames else 0
+    wanted = _evenly(count - opening, lengths)
+    if opening:
+        for picks, extra in zip(wanted, _evenly(opening, [min(opening_frames, n)
+                                                          for n in lengths])):
+            picks.update(extra)
+    images, instructions, episodes, indices = [], [], [], []
     bar = _bar(dataset.num_episodes, 'episode', progress)
     for e in range(dataset.num_episodes):
-        wanted = set(range((-index) % stride, dataset.episode_length(e), stride))
         for i, frame in enumerate(dataset.frames(e, decode=False)):
-            if i in wanted:
-                views = np.stack([decode_bytes(frame.images[c]) for c in cameras])
-                images.append(resize(torch.from_numpy(views), image_size))
-                instructions.append(frame.task)
-                episodes.append(e)
-        index += dataset.episode_length(e)
+            if wanted[e][i]:
+                views = resize(torch.from_numpy(np.stack([decode_bytes(frame.images[c])
+                                                          for c in cameras])), image_size)
+                images.extend([views] * wanted[e][i])
+                instructions.extend([frame.task] * wanted[e][i])
+                episodes.extend([e] * wanted[e][i])
+                indices.extend([i] * wanted[e][i])
         bar.update(1)
     bar.close()
-    return FrameBank(torch.stack(images), instructions, np.asarray(episodes))
+    return FrameBank(torch.stack(images), instructions, np.asarray(episodes),
+                     np.asarray(indices))
 
 
 def image_sensitivity(backbone: TinyBackbone, bank: FrameBank, queries: torch.Tensor,
@@ -227,7 +249,8 @@ def pretrain(dataset_dir: str | Path, out: str | Path, policy_config: PolicyConf
     start = time.monotonic()
     dataset = LeRobotDataset(dataset_dir)
     cameras = policy_config.camera_names
-    bank = load_frames(dataset, cameras, policy_config.image_size, config.frames, progress)
+    bank = load_frames(dataset, cameras, policy_config.image_size, config.frames, progress,
+                       config.opening_frames, config.opening_share)
     seeded = BackboneConfig(**{**asdict(backbone_config), 'pretrained': None})
     # The same for every seed: the frame each target is taken relative to.
     mean = (resize(bank.images, config.target_size).float() / 127.5 - 1.0).mean(0)

@@ -27,6 +27,12 @@ class PretrainConfig:
     target_size: int = 32        # views are reconstructed at target_size x target_size
     carry_weight: float = 1.0
     frames: int = 8000           # the frame bank: this many frames, spread over every episode
+    # A share of the bank drawn from every episode's first opening_frames frames instead (0:
+    # none). The memory tasks show what is to be remembered there (the cue light, on for 3 %
+    # of a long_horizon episode; the block on its start pad); a backbone pretrained on evenly
+    # spread frames keeps little of it (BENCHMARKS.md, thirty-third attempt).
+    opening_frames: int = 0
+    opening_share: float = 0.0
     seed: int = 0
     # Some seeds never leave the trivial solution, the mean frame (normalised image loss about
     # 1.0), and the frozen backbone is then blind (BENCHMARKS.md, thirty-first attempt): a run
@@ -45,6 +51,12 @@ class PretrainConfig:
         if self.decoded_readouts > self.readouts:
             raise PretrainError(f'decoded_readouts ({self.decoded_readouts}) must be <= '
                                 f'readouts ({self.readouts})')
+        if self.opening_frames < 0 or not 0 <= self.opening_share < 1:
+            raise PretrainError(f'need opening_frames >= 0 and opening_share in [0, 1), got '
+                                f'{self.opening_frames}, {self.opening_share}')
+        if (self.opening_share > 0) != (self.opening_frames > 0):
+            raise PretrainError('opening_frames and opening_share go together: give both or '
+                                f'neither (got {self.opening_frames}, {self.opening_share})')
         if self.lr <= 0:
             raise PretrainError(f'lr must be > 0, got {self.lr}')
         if self.plateau_step < 1 or self.restarts < 0:

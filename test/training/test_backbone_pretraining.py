@@ -12,6 +12,7 @@ import torch
 from fake_dataset import write_dataset
 
 from remem_vla_ros.cli.main import main
+from remem_vla_ros.data.dataset import LeRobotDataset
 from remem_vla_ros.model.checkpoint import CheckpointInfo, load_checkpoint, save_checkpoint
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
@@ -84,6 +85,33 @@ def test_weights_of_another_shape_are_refused(pretrained):
                                       'memory.width': 32})
     with pytest.raises(ValueError, match='does not fit this backbone config'):
         ReMemVLA(wider)
+
+
+def test_the_bank_spreads_its_frames_or_draws_a_share_from_the_openings(tmp_path):
+    dataset = LeRobotDataset(write_dataset(tmp_path / 'ds', lengths=(12, 9, 15, 10), size=32))
+    cameras = preset('tiny').camera_names
+    spread = backbone_pretraining.load_frames(dataset, cameras, 32, 23)
+    # Every second frame of the 46, across episode boundaries.
+    assert len(spread) == 23 and sorted(set(spread.episodes)) == [0, 1, 2, 3]
+    assert (spread.indices[spread.episodes == 1] == [0, 2, 4, 6, 8]).all()
+    assert (spread.indices[spread.episodes == 2] == [1, 3, 5, 7, 9, 11, 13]).all()
+    # Half of 24 from the first 3 frames of each episode (12 frames, each once), the other 12
+    # spread as a bank of 12 would be (every third frame: the stride rounds down, 16 frames).
+    opened = backbone_pretraining.load_frames(dataset, cameras, 32, 24, opening_frames=3,
+                                              opening_share=0.5)
+    rest = backbone_pretraining.load_frames(dataset, cameras, 32, 12)
+    openings = [(e, i) for e in range(4) for i in range(3)]
+
+    def frames(bank):
+        return sorted(zip(bank.episodes.tolist(), bank.indices.tolist()))
+    assert frames(opened) == sorted(frames(rest) + openings)
+    # A frame drawn by both is in the bank twice, its images the same.
+    first = [k for k, f in enumerate(zip(opened.episodes, opened.indices)) if f == (2, 0)]
+    assert len(first) == 2 and torch.equal(opened.images[first[0]], opened.images[first[1]])
+    for bad in ({'opening_frames': 3}, {'opening_share': 0.5}, {'opening_frames': -1},
+                {'opening_frames': 3, 'opening_share': 1.0}):
+        with pytest.raises(PretrainError, match='opening'):
+            PretrainConfig(**bad)
 
 
 def test_bad_inputs_are_clear_errors_that_write_nothing(pretrained, tmp_path, capsys):
