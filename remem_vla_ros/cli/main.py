@@ -424,7 +424,8 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
         config = PretrainConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
                                 frames=args.frames, seed=args.seed,
                                 opening_frames=args.opening_frames,
-                                opening_share=args.opening_share)
+                                opening_share=args.opening_share,
+                                plateau_loss=args.plateau_loss)
         record = pretrain(args.dataset, args.out, policy_config, config,
                           progress=not args.no_progress)
     except (ConfigError, PretrainError, FileNotFoundError) as error:
@@ -910,6 +911,10 @@ def build_parser() -> argparse.ArgumentParser:
                      metavar='F', help='the share of the frames held drawn from the episodes\' '
                      'openings (--opening-frames) instead of spread over them; 0 (default): '
                      'none')
+    pre.add_argument('--plateau-loss', type=float, default=recipe.plateau_loss, metavar='L',
+                     help='a seed whose image loss averages L or more over steps '
+                     f'{recipe.plateau_step // 2}-{recipe.plateau_step} is given up '
+                     f'({recipe.plateau_loss:g}; the mean frame is 1.0)')
     pre.add_argument('--seed', type=int, default=recipe.seed, help=f'seed ({recipe.seed})')
     pre.add_argument('--no-progress', action='store_true', help='no progress bars')
     pre.set_defaults(func=_pretrain_backbone)

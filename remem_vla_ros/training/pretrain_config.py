@@ -59,6 +59,9 @@ class PretrainConfig:
                                 f'neither (got {self.opening_frames}, {self.opening_share})')
         if self.lr <= 0:
             raise PretrainError(f'lr must be > 0, got {self.lr}')
+        if not self.plateau_loss > 0:
+            raise PretrainError(f'plateau_loss must be > 0 (the mean frame is 1.0), got '
+                                f'{self.plateau_loss}')
         if self.plateau_step < 1 or self.restarts < 0:
             raise PretrainError(f'need plateau_step >= 1 and restarts >= 0, got '
                                 f'{self.plateau_step}, {self.restarts}')

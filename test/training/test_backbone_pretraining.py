@@ -135,6 +135,13 @@ def test_bad_inputs_are_clear_errors_that_write_nothing(pretrained, tmp_path, ca
     assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
                  str(tmp_path / 'c'), '--steps', '0', '--no-progress']) == 1
     assert 'steps must be >= 1' in capsys.readouterr().err
+    assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
+                 str(tmp_path / 'c'), '--plateau-loss', '0', '--no-progress']) == 1
+    assert 'plateau_loss must be > 0' in capsys.readouterr().err
+    assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
+                 str(tmp_path / 'c'), '--opening-frames', '40', '--no-progress']) == 1
+    assert 'give both or neither' in capsys.readouterr().err
+    assert not (tmp_path / 'c').exists()
 
 
 def test_model_options_reshape_the_pretrained_backbone(tmp_path, capsys):
@@ -202,7 +209,7 @@ def test_a_seed_stuck_at_the_mean_frame_is_given_up_for_the_next(tmp_path, monke
 def test_when_every_seed_stays_at_the_mean_frame_it_is_a_clear_error_that_writes_nothing(
         tmp_path, caplog):
     dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5), size=32)
-    never = replace(SHORT, plateau_loss=0.0)        # any loss counts as the mean frame's
+    never = replace(SHORT, plateau_loss=1e-9)       # any loss counts as the mean frame's
     with pytest.raises(PretrainError, match=r'stayed at the mean frame .* seeds \[0, 1\]'):
         pretrain(dataset, tmp_path / 'b', preset('tiny').replace(**SHORT_TEXT), never)
     assert not (tmp_path / 'b').exists()
