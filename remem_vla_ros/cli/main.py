@@ -439,17 +439,23 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
 def _probe(args: argparse.Namespace) -> int:
     import json
 
-    from remem_vla_ros.experiments.pad_probe import TASKS as FIRST_FRAME_TASKS, probe
+    from remem_vla_ros.experiments.pad_probe import VARIED, probe
     from remem_vla_ros.experiments.readout_probe import PROBED, readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
     if args.decision_tick is None and args.closed_loop:
         print('remem-vla probe: --closed-loop needs --decision-tick T (the tick it compares)',
               file=sys.stderr)
         return 2
-    if args.decision_tick is None and args.task not in FIRST_FRAME_TASKS:
-        print(f'remem-vla probe: the first-frame probe is for {" and ".join(FIRST_FRAME_TASKS)} '
-              f'(the block on its start pad); give --decision-tick T for the read-out probe on '
-              f'{args.task}', file=sys.stderr)
+    if args.decision_tick is not None and args.vary != 'start_pad':
+        print('remem-vla probe: --vary is the first-frame probe\'s; the read-out probe at '
+              '--decision-tick reads every label of its task', file=sys.stderr)
+        return 2
+    first_frame_tasks = VARIED[args.vary][1]
+    if args.decision_tick is None and args.task not in first_frame_tasks:
+        shown = 'the block on its start pad' if args.vary == 'start_pad' else 'the cue light'
+        print(f'remem-vla probe: the first-frame probe varying {args.vary} is for '
+              f'{" and ".join(first_frame_tasks)} ({shown}); give --decision-tick T for the '
+              f'read-out probe on {args.task}', file=sys.stderr)
         return 2
     if args.decision_tick is not None and args.task not in PROBED:
         print(f'remem-vla probe: the read-out probe knows {" and ".join(PROBED)}, not '
@@ -462,7 +468,8 @@ def _probe(args: argparse.Namespace) -> int:
         return 2
     try:
         if args.decision_tick is None:
-            report = probe(args.checkpoint, args.seed, args.draws, args.task, options)
+            report = probe(args.checkpoint, args.seed, args.draws, args.task, options,
+                           args.vary)
         else:
             report = readout_probe(args.checkpoint, args.decision_tick, args.per_answer,
                                    args.seed, progress=not args.no_progress,
@@ -949,6 +956,10 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
+    probe.add_argument('--vary', choices=('start_pad', 'cue'), default='start_pad',
+                       help='first-frame probe: what its frames differ in (start_pad); cue '
+                       '(visual, long_horizon): the cue light\'s colour, the pad held, '
+                       'stages and memory only')
     probe.add_argument('--decision-tick', type=int, metavar='T',
                        help='the read-out probe at policy tick T (10 Hz) instead')
     probe.add_argument('--task', choices=('spatial', 'visual', 'long_horizon'),

@@ -17,6 +17,11 @@ for every frame (within-pad spread, no between-pad difference). No memory is inv
 the first tick, except for the last part: the same frame held for a few ticks, how much
 each memory level then differs between the pads (memory that keeps nothing stays at 0).
 
+With ``vary='cue'`` (visual, long_horizon) the frames differ in the cue light's colour
+instead, the pad held: the same stages and memory, no chunk. A frozen backbone keeps what its
+pretraining frames varied in: long_horizon's own barely tells the cue colours apart (BENCHMARKS.md,
+thirty-third attempt), and no policy on it can remember what it does not see.
+
 The first chunk is also drawn from the same frame as a dataset stores it (JPEG, quality 95, the
 simulated cameras' compressed stream that bag2dataset keeps), with the same noise. Closed loop
 reads raw frames; a policy that fitted the compression artefacts of its training frames gives
@@ -30,6 +35,10 @@ import numpy as np
 
 PADS = ('left', 'middle', 'right')
 TASKS = ('spatial', 'long_horizon')    # the tasks whose first frame shows the block on its pad
+CUES = ('red', 'green', 'yellow')
+CUE_TASKS = ('visual', 'long_horizon')   # ... and the cue light on
+# What the probe varies -> its values and the tasks whose first frame shows it.
+VARIED = {'start_pad': (PADS, TASKS), 'cue': (CUES, CUE_TASKS)}
 
 
 def _relative(rows) -> list[float]:
@@ -66,11 +75,14 @@ def as_stored(rgb: np.ndarray) -> np.ndarray:
 
 
 def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spatial',
-          options: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The report for ``task`` (one of TASKS) played with ``options`` (not ``start_pad``,
-    which the probe varies).
+          options: dict[str, Any] | None = None, vary: str = 'start_pad') -> dict[str, Any]:
+    """The report for ``task`` played with ``options`` and the first frame per value of
+    ``vary`` (a key of VARIED). ``vary='cue'`` (visual, long_horizon) renders the first frame
+    per cue colour, the light on, and reports the stages and memory alone: the first chunk
+    does not depend on the cue.
 
-    :raises ValueError: another task, or ``start_pad`` among the options.
+    :raises ValueError: a task whose first frame does not show ``vary``, or ``vary`` among the
+        options.
     """
     import torch
 
@@ -80,18 +92,21 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
     from remem_vla_ros.sim.tasks import HOME
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
-    if task not in TASKS:
-        raise ValueError(f'the first-frame probe shows the block on its pad: task is one of '
-                         f'{", ".join(TASKS)}, not {task!r}')
+    if vary not in VARIED:
+        raise ValueError(f'the first-frame probe varies {" or ".join(VARIED)}, not {vary!r}')
+    values, tasks = VARIED[vary]
+    if task not in tasks:
+        raise ValueError(f'the first-frame probe varying {vary} is for {", ".join(tasks)}, '
+                         f'not {task!r}')
     options = dict(options or {})
-    if 'start_pad' in options:
-        raise ValueError('the first-frame probe plays every start_pad; do not fix it')
+    if vary in options:
+        raise ValueError(f'the first-frame probe plays every {vary}; do not fix it')
     policy, info = load_checkpoint(checkpoint)
     config = policy.config
     kinematics = UR5Kinematics()
     images, stored, instructions = [], [], []
-    for pad in PADS:
-        scene = Scene(kinematics, task, seed, {**options, 'start_pad': pad})
+    for value in values:
+        scene = Scene(kinematics, task, seed, {**options, vary: value})
         frames = scene.frames()
         images.append(np.stack([frames[c] for c in config.camera_names]))
         stored.append(np.stack([as_stored(frames[c]) for c in config.camera_names]))
@@ -99,15 +114,27 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
     images = resize(torch.from_numpy(np.stack(images)), config.image_size)
     stored = resize(torch.from_numpy(np.stack(stored)), config.image_size)
     state = torch.tensor([*HOME, 0.0], dtype=torch.float32)
-    first = {'images': images, 'instructions': instructions, 'state': state.expand(len(PADS), -1)}
-    trace = policy.trace(first, policy.initial_memory(len(PADS)))
-    memory = policy.initial_memory(len(PADS))
+    first = {'images': images, 'instructions': instructions,
+             'state': state.expand(len(values), -1)}
+    trace = policy.trace(first, policy.initial_memory(len(values)))
+    rows = trace['backbone'].split(policy.group_sizes, dim=1)   # action, hindsight, memory...
+    stages = {'backbone_action_rows': _relative(rows[0]),
+              # what the memory queries read: the rows the answer must be in to be remembered
+              'backbone_memory_rows': _relative(torch.cat(rows[2:], 1)),
+              'connector_action_features': _relative(trace['action_features']),
+              'action_condition': _relative(trace['condition'])}
+    memory = policy.initial_memory(len(values))
     remembered = {}
     for tick in range(1, config.memory.chunk_interval + 2):
         _, memory, _ = policy.sample_actions(first, memory, steps=1)   # the chunk is not used
         if tick in (6, config.memory.chunk_interval + 1):
             remembered[f'after_{tick}_ticks'] = {'frame': _relative(memory.frame),
                                                  'chunk': _relative(memory.chunk)}
+    if vary == 'cue':
+        return {'checkpoint': str(checkpoint), 'task': task, 'options': options, 'seed': seed,
+                'backbone': config.backbone.identity, 'varied': vary,
+                f'cue_difference_vs_{values[0]}': stages,      # green, yellow
+                f'memory_difference_vs_{values[0]}': remembered}
     end = config.action_head.chunk_size - 1
     at_s = end / info.fps
 
@@ -136,10 +163,8 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
         'checkpoint': str(checkpoint), 'task': task, 'options': options, 'seed': seed,
         'draws': draws,
         'backbone': config.backbone.identity,
-        'pad_difference_vs_left': {           # middle, right
-            'backbone_action_rows': _relative(trace['backbone'][:, :config.queries.num_action]),
-            'connector_action_features': _relative(trace['action_features']),
-            'action_condition': _relative(trace['condition'])},
+        'varied': vary,
+        'pad_difference_vs_left': stages,     # middle, right
         'joint0_at_chunk_end': {'time_s': round(at_s, 2), **chunks},
         'memory_difference_vs_left': remembered,
         # 1 = the policy's first chunks separate the pads as widely as the expert's.

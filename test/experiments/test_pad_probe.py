@@ -1,6 +1,7 @@
 # Copyright 2026 The remem_vla_ros Authors
 # SPDX-License-Identifier: Apache-2.0
-"""remem-vla probe: per stage, how much the three start pads differ (spatial, long_horizon)."""
+"""remem-vla probe: per stage, how much the three start pads differ (spatial, long_horizon),
+or the three cue colours (visual, long_horizon)."""
 import json
 
 import numpy as np
@@ -15,8 +16,8 @@ def test_the_probe_reports_every_stage_and_the_expert_separates_the_pads(tmp_pat
     assert main(['probe', '--checkpoint', str(checkpoint), '--draws', '2']) == 0
     report = json.loads(capsys.readouterr().out)
     stages = report['pad_difference_vs_left']
-    assert set(stages) == {'backbone_action_rows', 'connector_action_features',
-                           'action_condition'}
+    assert set(stages) == {'backbone_action_rows', 'backbone_memory_rows',
+                           'connector_action_features', 'action_condition'}
     assert all(len(v) == 2 and all(x >= 0 for x in v) for v in stages.values())
     # The seeded random backbone is nearly blind to where the block stands (BENCHMARKS.md).
     assert max(stages['backbone_action_rows']) < 0.01
@@ -51,6 +52,49 @@ def test_long_horizon_varies_the_pad_alone_and_keeps_the_cue_and_the_order(tmp_p
     experts = [chunks[p]['expert'] for p in ('left', 'middle', 'right')]
     assert max(experts) - min(experts) > 0.2
     assert max(report['pad_difference_vs_left']['backbone_action_rows']) < 0.01
+
+
+@pytest.mark.parametrize('task', ['visual', 'long_horizon'])
+def test_varying_the_cue_reports_the_stages_and_memory_per_colour(tmp_path, capsys, task):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', task, '--vary', 'cue',
+                 '--task-option', 'order=red,green,yellow']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['varied'] == 'cue' and 'joint0_at_chunk_end' not in report
+    stages = report['cue_difference_vs_red']
+    assert set(stages) == {'backbone_action_rows', 'backbone_memory_rows',
+                           'connector_action_features', 'action_condition'}
+    assert all(len(v) == 2 and all(x >= 0 for x in v) for v in stages.values())
+    # The frames do differ (the light), so the seeded backbone's rows do, if only a little.
+    assert 0 < max(stages['backbone_memory_rows']) < 0.05
+    assert set(report['memory_difference_vs_red']) == {'after_6_ticks', 'after_31_ticks'}
+
+
+def test_the_cue_frames_differ_only_in_the_light():
+    from remem_vla_ros.sim.scene import Scene
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+    options = {'start_pad': 'left', 'order': 'red,green,yellow'}
+    views = [Scene(UR5Kinematics(), 'long_horizon', 100_000, {**options, 'cue': cue})
+             .frames()['third_person'] for cue in ('red', 'green', 'yellow')]
+    changed = np.any(views[0] != views[1], axis=-1) | np.any(views[0] != views[2], axis=-1)
+    assert 0 < changed.mean() < 0.02        # a few hundred pixels ...
+    rows, cols = np.nonzero(changed)        # ... in one small patch: the light
+    box = (np.ptp(rows) + 1) * (np.ptp(cols) + 1) / changed.size
+    assert box < 0.03
+
+
+def test_the_cue_probe_refuses_what_it_cannot_vary(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    # spatial has no cue light; the read-out probe has no --vary; a fixed cue is not varied.
+    assert main(['probe', '--checkpoint', str(checkpoint), '--vary', 'cue']) == 2
+    assert 'varying cue is for visual and long_horizon' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', str(checkpoint), '--vary', 'cue', '--task', 'visual',
+                 '--decision-tick', '47']) == 2
+    assert '--vary is the first-frame probe' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', str(checkpoint), '--vary', 'cue', '--task', 'visual',
+                 '--task-option', 'cue=red']) == 1
+    assert 'plays every cue' in capsys.readouterr().err
+    assert capsys.readouterr().out == ''
 
 
 def test_the_frames_differ_only_where_the_block_stands():
