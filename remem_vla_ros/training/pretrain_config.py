@@ -30,7 +30,8 @@ class PretrainConfig:
     # A share of the bank drawn from every episode's first opening_frames frames instead (0:
     # none). The memory tasks show what is to be remembered there (the cue light, on for 3 %
     # of a long_horizon episode; the block on its start pad); a backbone pretrained on evenly
-    # spread frames keeps little of it (BENCHMARKS.md, thirty-third attempt).
+    # spread frames keeps little of it. The first try (40 frames, share 0.3, long_horizon)
+    # stayed at the mean frame on three seeds (BENCHMARKS.md, thirty-third attempt).
     opening_frames: int = 0
     opening_share: float = 0.0
     seed: int = 0
