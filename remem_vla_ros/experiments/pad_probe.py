@@ -104,15 +104,13 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
     policy, info = load_checkpoint(checkpoint)
     config = policy.config
     kinematics = UR5Kinematics()
-    images, stored, instructions = [], [], []
+    raw, instructions = [], []
     for value in values:
         scene = Scene(kinematics, task, seed, {**options, vary: value})
         frames = scene.frames()
-        images.append(np.stack([frames[c] for c in config.camera_names]))
-        stored.append(np.stack([as_stored(frames[c]) for c in config.camera_names]))
+        raw.append(np.stack([frames[c] for c in config.camera_names]))
         instructions.append(scene.episode.instruction)
-    images = resize(torch.from_numpy(np.stack(images)), config.image_size)
-    stored = resize(torch.from_numpy(np.stack(stored)), config.image_size)
+    images = resize(torch.from_numpy(np.stack(raw)), config.image_size)
     state = torch.tensor([*HOME, 0.0], dtype=torch.float32)
     first = {'images': images, 'instructions': instructions,
              'state': state.expand(len(values), -1)}
@@ -135,6 +133,9 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
                 'backbone': config.backbone.identity, 'varied': vary,
                 f'cue_difference_vs_{values[0]}': stages,      # green, yellow
                 f'memory_difference_vs_{values[0]}': remembered}
+    # The same frames as a dataset stores them, for the first chunk's codec gap below.
+    stored = resize(torch.from_numpy(np.stack([[as_stored(view) for view in views]
+                                               for views in raw])), config.image_size)
     end = config.action_head.chunk_size - 1
     at_s = end / info.fps
 
