@@ -425,7 +425,8 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
                                 frames=args.frames, seed=args.seed,
                                 opening_frames=args.opening_frames,
                                 opening_share=args.opening_share,
-                                plateau_loss=args.plateau_loss)
+                                plateau_loss=args.plateau_loss,
+                                carry_ramp=args.carry_ramp)
         record = pretrain(args.dataset, args.out, policy_config, config,
                           progress=not args.no_progress)
     except (ConfigError, PretrainError, FileNotFoundError) as error:
@@ -922,6 +923,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help='a seed whose image loss averages L or more over steps '
                      f'{recipe.plateau_step // 2}-{recipe.plateau_step} is given up '
                      f'({recipe.plateau_loss:g}; the mean frame is 1.0)')
+    pre.add_argument('--carry-ramp', type=float, default=recipe.carry_ramp, metavar='F',
+                     help='the share of the steps over which the carried vectors (what memory '
+                     'feeds back) fade in from 0; fed at full scale from the start, most runs '
+                     f'stayed at the mean frame ({recipe.carry_ramp:.2f}; 0: from the start)')
     pre.add_argument('--seed', type=int, default=recipe.seed, help=f'seed ({recipe.seed})')
     pre.add_argument('--no-progress', action='store_true', help='no progress bars')
     pre.set_defaults(func=_pretrain_backbone)

@@ -23,6 +23,10 @@ write the image into any trailing token whatever it carries, and to keep what it
 language model's residual stream keeps a token's identity in the same way). The decoders and
 readout vectors are thrown away; only the backbone's weights are written.
 
+The carried vectors are faded in over the first third of the steps (``carry_ramp``): fed at
+full scale from step 0, they made the readouts' attention random before it had learnt where to
+look, and most runs stayed at the mean frame (BENCHMARKS.md, thirty-fourth attempt).
+
 Some seeds never leave the trivial solution, decoding the mean frame (the normalised image loss
 stays near 1.0 while the carry loss falls), and the frozen backbone is then blind: on the spatial
 frames at 128 wide seed 0 did so (a lower lr too) and seed 1 did not. Such a seed is given up at
@@ -152,6 +156,13 @@ def _bar(total: int, unit: str, enabled: bool):
     return tqdm(total=total, unit=unit, disable=not enabled, dynamic_ncols=True)
 
 
+def carry_scale(step: int, config: PretrainConfig) -> float:
+    """The carried vectors' scale at ``step``: from 0 up to 1 over the first ``carry_ramp``
+    share of the steps (the attention learns where to look before its queries carry noise)."""
+    ramp = config.carry_ramp * config.steps
+    return min(1.0, step / ramp) if ramp > 0 else 1.0
+
+
 def _targets(images: torch.Tensor, size: int, mean: torch.Tensor) -> torch.Tensor:
     """(B, V, S, S, 3) uint8 -> (B, V * size * size * 3) in [-1, 1], minus the mean frame."""
     small = resize(images, size).float() / 127.5 - 1.0
@@ -201,7 +212,8 @@ def _attempt(bank: FrameBank, mean: torch.Tensor, seeded: BackboneConfig, views:
         images = bank.images[pick]
         B, R = config.batch_size, config.readouts
         # What memory feeds back: any direction, any norm up to the final norm's sqrt(D).
-        carried = torch.randn(B, R, D, generator=g) * torch.rand(B, R, 1, generator=g)
+        carried = (torch.randn(B, R, D, generator=g) * torch.rand(B, R, 1, generator=g)
+                   * carry_scale(step, config))
         out_rows = backbone.trainable_pass(images, [bank.instructions[int(i)] for i in pick],
                                            objective.readouts + carried)
         rows = torch.stack([torch.randperm(R, generator=g)[:config.decoded_readouts]

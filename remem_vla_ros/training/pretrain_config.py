@@ -26,6 +26,12 @@ class PretrainConfig:
     decoded_readouts: int = 4    # how many of the R each sample's image loss decodes (CPU cost)
     target_size: int = 32        # views are reconstructed at target_size x target_size
     carry_weight: float = 1.0
+    # The carried vectors' scale grows linearly from 0 to full over this share of the steps.
+    # Fed at full scale from step 0 they randomise the readouts' attention before it has
+    # learnt where to look, and the decoders settle on the mean frame: all six such runs on
+    # the sequential and long_horizon frames did (BENCHMARKS.md, thirty-fourth attempt).
+    # 0: full scale from the start (the recipe before).
+    carry_ramp: float = 1 / 3
     frames: int = 8000           # the frame bank: this many frames, spread over every episode
     # A share of the bank drawn from every episode's first opening_frames frames instead (0:
     # none). The memory tasks show what is to be remembered there (the cue light, on for 3 %
@@ -58,6 +64,8 @@ class PretrainConfig:
         if (self.opening_share > 0) != (self.opening_frames > 0):
             raise PretrainError('opening_frames and opening_share go together: give both or '
                                 f'neither (got {self.opening_frames}, {self.opening_share})')
+        if not 0 <= self.carry_ramp < 1:
+            raise PretrainError(f'carry_ramp must be in [0, 1), got {self.carry_ramp}')
         if self.lr <= 0:
             raise PretrainError(f'lr must be > 0, got {self.lr}')
         if not self.plateau_loss > 0:

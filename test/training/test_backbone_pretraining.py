@@ -17,7 +17,7 @@ from remem_vla_ros.model.checkpoint import CheckpointInfo, load_checkpoint, save
 from remem_vla_ros.model.config import preset
 from remem_vla_ros.model.policy import ReMemVLA
 from remem_vla_ros.training import backbone_pretraining
-from remem_vla_ros.training.backbone_pretraining import plateau_image_loss, pretrain
+from remem_vla_ros.training.backbone_pretraining import carry_scale, plateau_image_loss, pretrain
 from remem_vla_ros.training.pretrain_config import PretrainConfig, PretrainError
 
 # A few hundred small steps: the image loss needs them before the outputs follow the frames.
@@ -141,7 +141,31 @@ def test_bad_inputs_are_clear_errors_that_write_nothing(pretrained, tmp_path, ca
     assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
                  str(tmp_path / 'c'), '--opening-frames', '40', '--no-progress']) == 1
     assert 'give both or neither' in capsys.readouterr().err
+    assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
+                 str(tmp_path / 'c'), '--carry-ramp', '1', '--no-progress']) == 1
+    assert 'carry_ramp must be in [0, 1)' in capsys.readouterr().err
     assert not (tmp_path / 'c').exists()
+
+
+def test_the_carried_vectors_fade_in_over_the_first_third_of_the_steps(tmp_path, monkeypatch):
+    config = PretrainConfig(steps=30)
+    assert [carry_scale(s, config) for s in (0, 5, 10, 29)] == [0.0, 0.5, 1.0, 1.0]
+    assert carry_scale(0, replace(config, carry_ramp=0.0)) == 1.0
+    # What the backbone is fed at the readouts: the learnt vectors alone at step 0 (their init
+    # norm is 0.02 sqrt(D)), the carried vectors on top at full scale by the end.
+    fed = []
+    original = backbone_pretraining.TinyBackbone.trainable_pass
+
+    def recording(self, images, instructions, queries):
+        fed.append(float(queries.detach().norm(dim=-1).mean()))
+        return original(self, images, instructions, queries)
+    monkeypatch.setattr(backbone_pretraining.TinyBackbone, 'trainable_pass', recording)
+    dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5), size=32)
+    unchecked = replace(SHORT, plateau_step=SHORT.steps)     # a run this short is not checked
+    pretrain(dataset, tmp_path / 'b', preset('tiny').replace(**SHORT_TEXT), unchecked)
+    width = preset('tiny').backbone.width
+    assert len(fed) == SHORT.steps
+    assert fed[0] < 0.05 * width ** 0.5 < 0.2 * width ** 0.5 < fed[-1]
 
 
 def test_model_options_reshape_the_pretrained_backbone(tmp_path, capsys):
