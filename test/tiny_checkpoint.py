@@ -10,10 +10,11 @@ from remem_vla_ros.sim.tasks import HOME
 from remem_vla_ros.sim.ur5_kinematics import UR_JOINT_NAMES
 
 
-def tiny_checkpoint(path, spread_rad: float = 0.02):
-    """Normalisation puts every chunk target within ``spread_rad`` of HOME (safe motions)."""
+def tiny_checkpoint(path, spread_rad: float = 0.02, **overrides):
+    """Normalisation puts every chunk target within ``spread_rad`` of HOME (safe motions).
+    :param overrides: dotted config keys, e.g. ``{'backbone.pretrained': DIR}``."""
     torch.manual_seed(0)
-    config = preset('tiny').replace(**{'action_head.sample_steps': 2})
+    config = preset('tiny').replace(**{'action_head.sample_steps': 2, **overrides})
     policy = ReMemVLA(config)
     low, high = [*(HOME - spread_rad), 0.0], [*(HOME + spread_rad), 1.0]
     policy.set_normalization({'min': low, 'max': high}, {'min': low, 'max': high})

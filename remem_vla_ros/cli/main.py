@@ -440,12 +440,16 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
 def _probe(args: argparse.Namespace) -> int:
     import json
 
-    from remem_vla_ros.experiments.pad_probe import VARIED, probe
+    from remem_vla_ros.experiments.pad_probe import VARIED, backbone_probe, probe
     from remem_vla_ros.experiments.readout_probe import PROBED, readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
     if args.decision_tick is None and args.closed_loop:
         print('remem-vla probe: --closed-loop needs --decision-tick T (the tick it compares)',
               file=sys.stderr)
+        return 2
+    if args.backbone and args.decision_tick is not None:
+        print('remem-vla probe: --backbone is the first-frame probe\'s; the read-out probe at '
+              '--decision-tick needs a policy --checkpoint', file=sys.stderr)
         return 2
     if args.decision_tick is not None and args.vary != 'start_pad':
         print('remem-vla probe: --vary is the first-frame probe\'s; the read-out probe at '
@@ -468,7 +472,9 @@ def _probe(args: argparse.Namespace) -> int:
     if options is None:
         return 2
     try:
-        if args.decision_tick is None:
+        if args.backbone:
+            report = backbone_probe(args.backbone, args.seed, args.task, options, args.vary)
+        elif args.decision_tick is None:
             report = probe(args.checkpoint, args.seed, args.draws, args.task, options,
                            args.vary)
         else:
@@ -958,7 +964,12 @@ def build_parser() -> argparse.ArgumentParser:
                     'the read-out fitted on the teacher-forced episodes names its label, and how '
                     'far its features lie from its label\'s teacher-forced ones (drift, in '
                     'distances between the labels\' centroids).')
-    probe.add_argument('--checkpoint', required=True, help='checkpoint directory')
+    probed = probe.add_mutually_exclusive_group(required=True)
+    probed.add_argument('--checkpoint', help='checkpoint directory')
+    probed.add_argument('--backbone', metavar='DIR',
+                        help='first-frame probe of a pretrain-backbone directory instead, before '
+                        'any policy trains on it: the backbone rows alone, at a fresh policy\'s '
+                        'queries (seed 0)')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
     probe.add_argument('--vary', choices=('start_pad', 'cue'), default='start_pad',

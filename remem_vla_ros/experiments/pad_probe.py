@@ -22,6 +22,10 @@ instead, the pad held: the same stages and memory, no chunk. A frozen backbone k
 pretraining frames varied in: long_horizon's own barely tells the cue colours apart (BENCHMARKS.md,
 thirty-third attempt), and no policy on it can remember what it does not see.
 
+``backbone_probe`` reports the backbone rows alone for a ``remem-vla pretrain-backbone``
+directory, before any policy trains on it: the rows a fresh policy's queries (seed 0) read
+there, which are what its connector and memory would start from.
+
 The first chunk is also drawn from the same frame as a dataset stores it (JPEG, quality 95, the
 simulated cameras' compressed stream that bag2dataset keeps), with the same noise. Closed loop
 reads raw frames; a policy that fitted the compression artefacts of its training frames gives
@@ -39,6 +43,7 @@ CUES = ('red', 'green', 'yellow')
 CUE_TASKS = ('visual', 'long_horizon')   # ... and the cue light on
 # What the probe varies -> its values and the tasks whose first frame shows it.
 VARIED = {'start_pad': (PADS, TASKS), 'cue': (CUES, CUE_TASKS)}
+VARIED_NAME = {'start_pad': 'pad', 'cue': 'cue'}       # in the report's keys
 
 
 def _relative(rows) -> list[float]:
@@ -74,6 +79,85 @@ def as_stored(rgb: np.ndarray) -> np.ndarray:
     return decode_bytes(encode(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), 'jpeg', JPEG_QUALITY))
 
 
+def _checked_vary(task: str, options: dict[str, Any] | None, vary: str
+                  ) -> tuple[tuple[str, ...], dict[str, Any]]:
+    """The values ``vary`` takes and the options; :raises ValueError: as ``probe``."""
+    if vary not in VARIED:
+        raise ValueError(f'the first-frame probe varies {" or ".join(VARIED)}, not {vary!r}')
+    values, tasks = VARIED[vary]
+    if task not in tasks:
+        raise ValueError(f'the first-frame probe varying {vary} is for {", ".join(tasks)}, '
+                         f'not {task!r}')
+    options = dict(options or {})
+    if vary in options:
+        raise ValueError(f'the first-frame probe plays every {vary}; do not fix it')
+    return values, options
+
+
+def _first_frames(config, task: str, seed: int, options: dict[str, Any], vary: str,
+                  values: tuple[str, ...]) -> tuple[np.ndarray, dict[str, Any]]:
+    """The raw first frame per value (values, V, H, W, 3) and the policy's observation of it."""
+    import torch
+
+    from remem_vla_ros.model.heads import resize
+    from remem_vla_ros.sim.scene import Scene
+    from remem_vla_ros.sim.tasks import HOME
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+    kinematics = UR5Kinematics()
+    raw, instructions = [], []
+    for value in values:
+        scene = Scene(kinematics, task, seed, {**options, vary: value})
+        frames = scene.frames()
+        raw.append(np.stack([frames[c] for c in config.camera_names]))
+        instructions.append(scene.episode.instruction)
+    state = torch.tensor([*HOME, 0.0], dtype=torch.float32)
+    return np.stack(raw), {'images': resize(torch.from_numpy(np.stack(raw)), config.image_size),
+                           'instructions': instructions, 'state': state.expand(len(values), -1)}
+
+
+def _backbone_stages(policy, trace) -> dict[str, list[float]]:
+    import torch
+    rows = trace['backbone'].split(policy.group_sizes, dim=1)   # action, hindsight, memory...
+    return {'backbone_action_rows': _relative(rows[0]),
+            # what the memory queries read: the rows the answer must be in to be remembered
+            'backbone_memory_rows': _relative(torch.cat(rows[2:], 1))}
+
+
+def backbone_probe(directory: str, seed: int = 100_000, task: str = 'spatial',
+                   options: dict[str, Any] | None = None, vary: str = 'start_pad'
+                   ) -> dict[str, Any]:
+    """``probe``'s backbone rows for a ``pretrain-backbone`` directory, read at the queries of a
+    fresh policy (seed 0) on it.
+
+    :raises ValueError: as ``probe``, or a directory without pretrain.json.
+    """
+    import json
+    from pathlib import Path
+
+    from remem_vla_ros.model.config import preset
+    from remem_vla_ros.model.policy import ReMemVLA
+    from remem_vla_ros.training.backbone_pretraining import RECIPE_FILE
+    values, options = _checked_vary(task, options, vary)
+    recipe = Path(directory) / RECIPE_FILE
+    if not recipe.is_file():
+        raise ValueError(f'{directory} has no {RECIPE_FILE}: not a remem-vla pretrain-backbone '
+                         'directory (probe a policy checkpoint with --checkpoint)')
+    record = json.loads(recipe.read_text())
+    backbone = {f'backbone.{k}': v for k, v in record['backbone'].items()}
+    config = preset('tiny').replace(**{
+        **backbone, 'backbone.pretrained': str(directory),
+        'memory.width': record['backbone']['width'],
+        'camera_names': tuple(record['camera_names']), 'image_size': record['image_size']})
+    from remem_vla_ros.model.backbones.base import seeded
+    with seeded(0):
+        policy = ReMemVLA(config).eval()
+    _, first = _first_frames(config, task, seed, options, vary, values)
+    trace = policy.trace(first, policy.initial_memory(len(values)))
+    return {'backbone_dir': str(directory), 'task': task, 'options': options, 'seed': seed,
+            'varied': vary,
+            f'{VARIED_NAME[vary]}_difference_vs_{values[0]}': _backbone_stages(policy, trace)}
+
+
 def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spatial',
           options: dict[str, Any] | None = None, vary: str = 'start_pad') -> dict[str, Any]:
     """The report for ``task`` played with ``options`` and the first frame per value of
@@ -88,37 +172,14 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
 
     from remem_vla_ros.model.checkpoint import load_checkpoint
     from remem_vla_ros.model.heads import resize
-    from remem_vla_ros.sim.scene import Scene
-    from remem_vla_ros.sim.tasks import HOME
-    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 
-    if vary not in VARIED:
-        raise ValueError(f'the first-frame probe varies {" or ".join(VARIED)}, not {vary!r}')
-    values, tasks = VARIED[vary]
-    if task not in tasks:
-        raise ValueError(f'the first-frame probe varying {vary} is for {", ".join(tasks)}, '
-                         f'not {task!r}')
-    options = dict(options or {})
-    if vary in options:
-        raise ValueError(f'the first-frame probe plays every {vary}; do not fix it')
+    values, options = _checked_vary(task, options, vary)
     policy, info = load_checkpoint(checkpoint)
     config = policy.config
-    kinematics = UR5Kinematics()
-    raw, instructions = [], []
-    for value in values:
-        scene = Scene(kinematics, task, seed, {**options, vary: value})
-        frames = scene.frames()
-        raw.append(np.stack([frames[c] for c in config.camera_names]))
-        instructions.append(scene.episode.instruction)
-    images = resize(torch.from_numpy(np.stack(raw)), config.image_size)
-    state = torch.tensor([*HOME, 0.0], dtype=torch.float32)
-    first = {'images': images, 'instructions': instructions,
-             'state': state.expand(len(values), -1)}
+    raw, first = _first_frames(config, task, seed, options, vary, values)
+    images, instructions, state = first['images'], first['instructions'], first['state'][0]
     trace = policy.trace(first, policy.initial_memory(len(values)))
-    rows = trace['backbone'].split(policy.group_sizes, dim=1)   # action, hindsight, memory...
-    stages = {'backbone_action_rows': _relative(rows[0]),
-              # what the memory queries read: the rows the answer must be in to be remembered
-              'backbone_memory_rows': _relative(torch.cat(rows[2:], 1)),
+    stages = {**_backbone_stages(policy, trace),
               'connector_action_features': _relative(trace['action_features']),
               'action_condition': _relative(trace['condition'])}
     memory = policy.initial_memory(len(values))

@@ -7,7 +7,12 @@ import json
 import numpy as np
 import pytest
 
+from fake_dataset import write_dataset
+
 from remem_vla_ros.cli.main import main
+from remem_vla_ros.model.config import preset
+from remem_vla_ros.training.backbone_pretraining import pretrain
+from remem_vla_ros.training.pretrain_config import PretrainConfig
 from tiny_checkpoint import tiny_checkpoint
 
 
@@ -121,3 +126,59 @@ def test_a_stored_frame_is_the_jpeg_round_trip_of_the_raw_one():
     assert stored.shape == raw.shape and stored.dtype == np.uint8
     difference = np.abs(stored.astype(int) - raw.astype(int))
     assert 0 < difference.mean() < 2 and difference.max() > 2   # small, but not nothing
+
+
+@pytest.fixture(scope='module')
+def backbone_dir(tmp_path_factory):
+    """A pretrain-backbone directory: a few steps, enough to move the weights off the seeded
+    init."""
+    root = tmp_path_factory.mktemp('backbone')
+    dataset = write_dataset(root / 'ds', lengths=(5, 4), size=32)
+    pretrain(dataset, root / 'pre', preset('tiny'),
+             PretrainConfig(steps=20, batch_size=2, lr=3e-3, frames=8, readouts=4,
+                            decoded_readouts=2))
+    return root / 'pre'
+
+
+CUE_ARGS = ['--task', 'long_horizon', '--vary', 'cue', '--task-option', 'order=red,green,yellow']
+
+
+def test_a_pretrained_backbone_is_probed_as_a_fresh_policy_on_it_reads_it(backbone_dir,
+                                                                           tmp_path, capsys):
+    assert main(['probe', '--backbone', str(backbone_dir), *CUE_ARGS]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['backbone_dir'] == str(backbone_dir) and report['varied'] == 'cue'
+    rows = report['cue_difference_vs_red']
+    assert set(rows) == {'backbone_action_rows', 'backbone_memory_rows'}      # no policy yet
+    assert all(len(v) == 2 and min(v) > 0 for v in rows.values())
+    # The rows of an untrained policy checkpoint on that backbone (the same seed-0 queries),
+    # and not those of one on the seeded init: the probe reads the pretrained weights.
+    on_it = tiny_checkpoint(tmp_path / 'on', **{'backbone.pretrained': str(backbone_dir)})
+    assert main(['probe', '--checkpoint', str(on_it), *CUE_ARGS]) == 0
+    trained_on = json.loads(capsys.readouterr().out)['cue_difference_vs_red']
+    assert {k: trained_on[k] for k in rows} == rows
+    assert main(['probe', '--checkpoint', str(tiny_checkpoint(tmp_path / 'seeded')),
+                 *CUE_ARGS]) == 0
+    seeded = json.loads(capsys.readouterr().out)['cue_difference_vs_red']
+    assert seeded['backbone_memory_rows'] != rows['backbone_memory_rows']
+    # The start pads too, on spatial (the default).
+    assert main(['probe', '--backbone', str(backbone_dir)]) == 0
+    pads = json.loads(capsys.readouterr().out)
+    assert set(pads['pad_difference_vs_left']) == set(rows) and pads['task'] == 'spatial'
+
+
+def test_the_backbone_probe_refuses_what_it_cannot_read(backbone_dir, tmp_path, capsys):
+    # A directory that pretrain-backbone did not write, e.g. a policy checkpoint.
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--backbone', str(checkpoint)]) == 1
+    assert 'not a remem-vla pretrain-backbone directory' in capsys.readouterr().err
+    # The read-out probe needs a policy; a cue on spatial is refused as with --checkpoint.
+    assert main(['probe', '--backbone', str(backbone_dir), '--decision-tick', '135']) == 2
+    assert 'needs a policy --checkpoint' in capsys.readouterr().err
+    assert main(['probe', '--backbone', str(backbone_dir), '--vary', 'cue']) == 2
+    assert 'varying cue is for visual and long_horizon' in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(['probe', '--backbone', str(backbone_dir), '--checkpoint', str(checkpoint)])
+    assert exit_.value.code == 2
+    assert 'not allowed with argument' in capsys.readouterr().err
+    assert capsys.readouterr().out == ''
