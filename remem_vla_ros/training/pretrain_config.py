@@ -36,8 +36,9 @@ class PretrainConfig:
     # A share of the bank drawn from every episode's first opening_frames frames instead (0:
     # none). The memory tasks show what is to be remembered there (the cue light, on for 3 %
     # of a long_horizon episode; the block on its start pad); a backbone pretrained on evenly
-    # spread frames keeps little of it. The first try (40 frames, share 0.3, long_horizon)
-    # stayed at the mean frame on three seeds (BENCHMARKS.md, thirty-third attempt).
+    # spread frames keeps little of the light. On long_horizon, 40 frames and share 0.3 made
+    # its colours 0.7-2.4 % apart at the memory rows (evenly spread 0.3-0.5 %) and the start
+    # pads 1.0-1.3 % (4.0-4.4 %): BENCHMARKS.md, thirty-fourth attempt.
     opening_frames: int = 0
     opening_share: float = 0.0
     seed: int = 0
