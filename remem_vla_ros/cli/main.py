@@ -372,6 +372,20 @@ def _per_task_options(args: argparse.Namespace, command: str) -> dict | None:
     return options
 
 
+def _key_values(items: list[str], flag: str, command: str) -> dict[str, object] | None:
+    """KEY=VALUE items as a dict, each value read as YAML (40, 0.3, true); None, reported,
+    for an item that is not KEY=VALUE."""
+    import yaml
+    values = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            print(f'remem-vla {command}: {flag} {item!r} is not KEY=VALUE', file=sys.stderr)
+            return None
+        values[key] = yaml.safe_load(value)
+    return values
+
+
 def _ablation(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -390,13 +404,17 @@ def _ablation(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         print(f'remem-vla ablation: --jobs must be >= 1, got {args.jobs}', file=sys.stderr)
         return 2
+    pretrain_options = _key_values(args.pretrain_option, '--pretrain-option', 'ablation')
+    if pretrain_options is None:
+        return 2
     try:
         summary = run(Path(args.out), args.tasks, args.variants, args.demos, args.steps,
                       args.eval_episodes, args.ros_episodes, args.train_option,
                       progress=not args.no_progress, backbone_steps=args.backbone_steps,
                       execute_ticks=args.execute_ticks, perturbation=perturbation,
                       image_format=args.image_format, balanced=args.balanced,
-                      ddim_steps=args.ddim_steps, task_options=task_options, jobs=args.jobs)
+                      ddim_steps=args.ddim_steps, task_options=task_options, jobs=args.jobs,
+                      pretrain_options=pretrain_options)
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -860,6 +878,11 @@ def build_parser() -> argparse.ArgumentParser:
                                'seeded random init, or the model.backbone.pretrained training '
                                'option\'s); its shape is the training options\', e.g. '
                                'model.backbone.width=128 with model.memory.width=128')
+    ablation.add_argument('--pretrain-option', action='append', default=[],
+                          metavar='KEY=VALUE',
+                          help='a field of the backbone\'s pretraining recipe, repeatable, e.g. '
+                               'opening_frames=40 with opening_share=0.3 (remem-vla '
+                               'pretrain-backbone --help; its steps are --backbone-steps)')
     ablation.add_argument('--train-option', action='append', default=[], metavar='KEY=VALUE',
                           help='extra training override for every variant, repeatable')
     ablation.add_argument('--execute-ticks', type=int, metavar='N',

@@ -8,6 +8,8 @@
 2b. the backbone: the tiny backbone pretrained self-supervised on the dataset's frames
    (training/backbone_pretraining.py), frozen and shared by every variant; with
    ``backbone_steps=0`` the seeded random init instead (nearly blind, BENCHMARKS.md);
+   ``pretrain_options`` set fields of its recipe (training/pretrain_config.py), e.g. an
+   opening-oversampled frame bank;
 3. training: the tiny preset jointly on all tasks, once per variant (same seed, data, steps;
    the total number of memory queries is the preset's in every variant);
 4. evaluation: closed loop in fast mode on seeds no demo used, per variant and task; and a
@@ -140,33 +142,58 @@ def _check_backbone_options(backbone_steps: int, overrides: list[str]) -> None:
                          '(--backbone-steps 0 trains on the named backbone)')
 
 
+def pretrain_recipe(steps: int, options: dict[str, Any] | None = None):
+    """The backbone's PretrainConfig (None for steps 0): ``steps`` and ``options``, its other
+    fields; called before the demos. :raises ValueError: an unknown or bad field, or options
+    with nothing to pretrain."""
+    from remem_vla_ros.training.pretrain_config import PretrainConfig
+    options = dict(options or {})
+    if not steps:
+        if options:
+            raise ValueError(f'pretrain options {sorted(options)} with --backbone-steps 0: '
+                             'nothing is pretrained')
+        return None
+    fields = {f.name for f in dataclasses.fields(PretrainConfig)} - {'steps'}
+    unknown = sorted(set(options) - fields)
+    if unknown:
+        raise ValueError(f'unknown pretrain option(s) {unknown} (the steps are '
+                         f'--backbone-steps); known: {", ".join(sorted(fields))}')
+    return PretrainConfig(steps=steps, **options)       # PretrainError (a ValueError) if bad
+
+
 def pretrain_backbone(out: Path, dataset: Path, steps: int, progress: bool,
-                      train_overrides: Sequence[str] = ()) -> Path | None:
+                      train_overrides: Sequence[str] = (),
+                      pretrain_options: dict[str, Any] | None = None) -> Path | None:
     """OUT/backbone, pretrained once for every variant; None for the seeded init (steps 0).
 
     The backbone is the one the training options ask for (``model.backbone.width=128`` with
-    ``model.memory.width=128`` pretrains a 128-wide one), so the variants can load it.
+    ``model.memory.width=128`` pretrains a 128-wide one), so the variants can load it, with the
+    recipe ``pretrain_recipe`` makes of ``steps`` and ``pretrain_options``.
     """
-    if steps == 0:
+    recipe = pretrain_recipe(steps, pretrain_options)
+    if recipe is None:
         return None
     from remem_vla_ros.training.backbone_pretraining import RECIPE_FILE, pretrain
     from remem_vla_ros.training.config import load_train_config
-    from remem_vla_ros.training.pretrain_config import PretrainConfig
     policy_config = load_train_config(None, [*TRAIN_RECIPE, *train_overrides]).policy_config()
     wanted = policy_config.backbone.weight_fields()
     path = out / 'backbone'
     if (path / RECIPE_FILE).is_file():
-        recorded = json.loads((path / RECIPE_FILE).read_text())['backbone']
-        differ = [k for k in wanted if recorded.get(k) != wanted[k]]
+        recorded = json.loads((path / RECIPE_FILE).read_text())
+        differ = [f'{k}: {recorded["backbone"].get(k)!r} there, {wanted[k]!r} now'
+                  for k in wanted if recorded['backbone'].get(k) != wanted[k]]
+        # The recipe fields asked for (its seed is the one a given-up seed led to).
+        differ += [f'{k}: {recorded["recipe"].get(k)!r} there, {v!r} now'
+                   for k, v in (pretrain_options or {}).items()
+                   if recorded['recipe'].get(k) != getattr(recipe, k)]
         if differ:
-            raise ValueError(f'{path} was pretrained with another backbone config ('
-                             + ', '.join(f'{k}: {recorded.get(k)!r} there, {wanted[k]!r} now'
-                                         for k in differ)
+            raise ValueError(f'{path} was pretrained with another backbone config or recipe ('
+                             + ', '.join(differ)
                              + '): use another --out, or the options it was run with')
     else:
         if path.exists():                    # interrupted: start it over
             shutil.rmtree(path)
-        pretrain(dataset, path, policy_config, PretrainConfig(steps=steps), progress)
+        pretrain(dataset, path, policy_config, recipe, progress)
     return path
 
 
@@ -347,8 +374,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         progress: bool = True, backbone_steps: int = 3000, execute_ticks: int | None = None,
         perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
         balanced: bool = False, ddim_steps: int | None = None,
-        task_options: dict[str, dict[str, Any]] | None = None, jobs: int = 1
-        ) -> dict[str, Any]:
+        task_options: dict[str, dict[str, Any]] | None = None, jobs: int = 1,
+        pretrain_options: dict[str, Any] | None = None) -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
@@ -364,6 +391,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         (visual ``{'cue_s': 10.0}``: the cue light stays on through the decision, a control
         that needs no memory); unset ones are drawn from each episode's seed.
     :param jobs: variants trained and evaluated side by side (module doc).
+    :param pretrain_options: fields of the backbone's pretraining recipe other than its steps
+        (``{'opening_frames': 40, 'opening_share': 0.3}``).
     """
     out = Path(out)
     if jobs < 1:
@@ -380,10 +409,13 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     if ddim_steps is not None:
         _check_ddim_steps(ddim_steps, variants, train_overrides)
     _check_backbone_options(backbone_steps, train_overrides)
+    pretrain_options = dict(pretrain_options or {})
+    pretrain_recipe(backbone_steps, pretrain_options)     # a bad option, before the demos
     started = time.monotonic()
     record(out, tasks, demos, progress, perturbation, image_format, balanced, task_options)
     dataset = convert(out, tasks, progress, image_format)
-    backbone = pretrain_backbone(out, dataset, backbone_steps, progress, train_overrides)
+    backbone = pretrain_backbone(out, dataset, backbone_steps, progress, train_overrides,
+                                 pretrain_options)
     if backbone is not None:
         train_overrides = [f'model.backbone.pretrained={backbone}', *train_overrides]
     results: dict[str, dict[str, dict]] = {'fast': {}, 'ros': {}}
@@ -404,7 +436,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
                                                    ddim_steps, task_options.get(t))
                                        for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
-               'backbone_steps': backbone_steps, 'execute_ticks': execute_ticks,
+               'backbone_steps': backbone_steps, 'pretrain_options': pretrain_options,
+               'execute_ticks': execute_ticks,
                'ddim_steps': ddim_steps,
                'perturbation': _as_record(perturbation), 'image_format': image_format,
                'balanced': balanced, 'task_options': task_options,

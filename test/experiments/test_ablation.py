@@ -18,8 +18,8 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
             '--variants', 'dual', 'none', '--demos', '2', '--steps', '4', '--eval-episodes',
             '1', '--ros-episodes', '0', '--train-option', 'batch_size=2',
             '--train-option', 'model.action_head.sample_steps=2', '--backbone-steps', '3',
-            '--execute-ticks', '2', '--perturb-rate', '0.5', '--image-format', 'png',
-            '--balanced', '--ddim-steps', '1', '--no-progress']
+            '--pretrain-option', 'carry_ramp=0.5', '--execute-ticks', '2', '--perturb-rate',
+            '0.5', '--image-format', 'png', '--balanced', '--ddim-steps', '1', '--no-progress']
     assert main(args) == 0
     summary = json.loads((tmp_path / 'x/results.json').read_text())
     fast = summary['results']['fast']
@@ -44,7 +44,9 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     # Both train on the one backbone pretrained on the demos' frames.
     assert all(c['model']['backbone']['pretrained'] == str(tmp_path / 'x/backbone')
                for c in configs)
-    assert json.loads((tmp_path / 'x/backbone/pretrain.json').read_text())['recipe']['steps'] == 3
+    recipe = json.loads((tmp_path / 'x/backbone/pretrain.json').read_text())['recipe']
+    assert recipe['steps'] == 3 and recipe['carry_ramp'] == 0.5     # the pretrain option
+    assert summary['pretrain_options'] == {'carry_ramp': 0.5}
     table = (tmp_path / 'x/table.md').read_text()
     assert '| dual |' in table and '| none |' in table and '| chance |' in table
     assert (tmp_path / 'x/ablation.png').stat().st_size > 0
@@ -58,6 +60,10 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     assert 'holds png demos, not jpeg' in capsys.readouterr().err
     assert main([a for a in args if a != '--balanced']) == 1
     assert 'holds balanced demos, not consecutive-seed ones' in capsys.readouterr().err
+    # Nor is the backbone pretrained with another recipe taken for the one asked.
+    other_ramp = [a if a != 'carry_ramp=0.5' else 'carry_ramp=0.25' for a in args]
+    assert main(other_ramp) == 1
+    assert 'carry_ramp: 0.5 there, 0.25 now' in capsys.readouterr().err
     # Nor are evaluations with other DDIM steps taken for the ones asked.
     two_steps = [a if a != '1' or args[i - 1] != '--ddim-steps' else '2'
                  for i, a in enumerate(args)]
@@ -219,6 +225,21 @@ def test_the_pretrained_backbone_is_the_one_the_training_options_ask_for(tmp_pat
     with pytest.raises(ValueError, match='width: 32 there, 64 now'):
         pretrain_backbone(tmp_path / 'x', dataset, 2, False, [])
     assert (path / 'backbone.safetensors').stat().st_mtime_ns == written
+
+
+def test_bad_pretrain_options_are_refused_before_the_demos(tmp_path, capsys):
+    base = ['ablation', '--out', str(tmp_path / 'y'), '--no-progress']
+    for options, rc, message in (
+            (['--pretrain-option', 'carry_ramp'], 2, "'carry_ramp' is not KEY=VALUE"),
+            (['--pretrain-option', 'lr_max=1'], 1, "unknown pretrain option(s) ['lr_max']"),
+            (['--pretrain-option', 'steps=5'], 1, 'the steps are --backbone-steps'),
+            (['--pretrain-option', 'carry_ramp=1'], 1, 'carry_ramp must be in [0, 1)'),
+            (['--pretrain-option', 'opening_frames=40'], 1, 'give both or neither'),
+            (['--backbone-steps', '0', '--pretrain-option', 'carry_ramp=0.5'], 1,
+             'nothing is pretrained')):
+        assert main(base + options) == rc
+        assert message in capsys.readouterr().err
+        assert not (tmp_path / 'y/bags').exists()
 
 
 def test_a_named_backbone_with_backbone_steps_is_refused_before_the_demos(tmp_path, capsys):
