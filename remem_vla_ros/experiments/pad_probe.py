@@ -134,6 +134,7 @@ def backbone_probe(directory: str, seed: int = 100_000, task: str = 'spatial',
     import json
     from pathlib import Path
 
+    from remem_vla_ros.model.backbones.base import seeded
     from remem_vla_ros.model.config import preset
     from remem_vla_ros.model.policy import ReMemVLA
     from remem_vla_ros.training.backbone_pretraining import RECIPE_FILE
@@ -148,8 +149,7 @@ def backbone_probe(directory: str, seed: int = 100_000, task: str = 'spatial',
         **backbone, 'backbone.pretrained': str(directory),
         'memory.width': record['backbone']['width'],
         'camera_names': tuple(record['camera_names']), 'image_size': record['image_size']})
-    from remem_vla_ros.model.backbones.base import seeded
-    with seeded(0):
+    with seeded(0):       # the queries a fresh policy starts from, whatever the caller's RNG
         policy = ReMemVLA(config).eval()
     _, first = _first_frames(config, task, seed, options, vary, values)
     trace = policy.trace(first, policy.initial_memory(len(values)))
