@@ -192,7 +192,7 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
     if vary == 'cue':
         return {'checkpoint': str(checkpoint), 'task': task, 'options': options, 'seed': seed,
                 'backbone': config.backbone.identity, 'varied': vary,
-                f'cue_difference_vs_{values[0]}': stages,      # green, yellow
+                f'{VARIED_NAME[vary]}_difference_vs_{values[0]}': stages,   # green, yellow
                 f'memory_difference_vs_{values[0]}': remembered}
     # The same frames as a dataset stores them, for the first chunk's codec gap below.
     stored = resize(torch.from_numpy(np.stack([[as_stored(view) for view in views]
@@ -226,7 +226,7 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
         'draws': draws,
         'backbone': config.backbone.identity,
         'varied': vary,
-        'pad_difference_vs_left': stages,     # middle, right
+        f'{VARIED_NAME[vary]}_difference_vs_{values[0]}': stages,     # middle, right
         'joint0_at_chunk_end': {'time_s': round(at_s, 2), **chunks},
         'memory_difference_vs_left': remembered,
         # 1 = the policy's first chunks separate the pads as widely as the expert's.
