@@ -31,11 +31,13 @@ def frame(phase: float, camera: int, size: int) -> np.ndarray:
 def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
                   cameras=CAMERAS, drop_feature: str | None = None,
                   still_joint: int | None = None,
-                  policy_frames: dict[int, int] | None = None) -> Path:
+                  policy_frames: dict[int, int] | None = None,
+                  tasks: tuple[str, ...] = ('follow the bar',)) -> Path:
     """:param still_joint: that joint held at -pi/2 with microradians of round-off, as the
         simulated expert's wrist_2.
     :param policy_frames: episode -> how many of its first frames the policy drove (a
-        takeover demo's is_expert_action false); the rest, and other episodes, the expert."""
+        takeover demo's is_expert_action false); the rest, and other episodes, the expert.
+    :param tasks: episode e's instruction is tasks[e % len(tasks)]."""
     state_names = (*JOINTS, 'gripper')
     features = make_features(cameras, size, state_names, state_names)
     if drop_feature:
@@ -50,7 +52,8 @@ def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
             joints[:, still_joint] = -np.pi / 2 + 1e-6 * np.sin(7 * phase)
         gripper = (np.sin(2 * np.pi * phase) > 0).astype(np.float64)[:, None]
         states = np.concatenate([joints, gripper], 1).astype(np.float32)
-        placement = writer.place(n, 'follow the bar')
+        task = tasks[e % len(tasks)]
+        placement = writer.place(n, task)
         images = {c: [encode(frame(phase[k], i, size), 'jpeg') for k in range(n)]
                   for i, c in enumerate(cameras)}
         columns = {camera_key(c): pa.array([{'bytes': b, 'path': None} for b in images[c]],
@@ -73,6 +76,6 @@ def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
                  **{camera_key(c): image_stats(np.full((4, 3), 100, np.uint8), n)
                     for c in cameras}}
         stats = {k: v for k, v in stats.items() if k in features}
-        written.append((placement, EpisodeRecord(length=n, task='follow the bar', stats=stats)))
+        written.append((placement, EpisodeRecord(length=n, task=task, stats=stats)))
     writer.finish(written)
     return root

@@ -444,7 +444,7 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
                                 opening_frames=args.opening_frames,
                                 opening_share=args.opening_share,
                                 plateau_loss=args.plateau_loss,
-                                carry_ramp=args.carry_ramp)
+                                carry_ramp=args.carry_ramp, text_weight=args.text_weight)
         record = pretrain(args.dataset, args.out, policy_config, config,
                           progress=not args.no_progress)
     except (ConfigError, PretrainError, FileNotFoundError) as error:
@@ -956,6 +956,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help='the share of the steps over which the carried vectors (what memory '
                      'feeds back) fade in from 0; fed at full scale from the start, most runs '
                      f'stayed at the mean frame ({recipe.carry_ramp:.2f}; 0: from the start)')
+    pre.add_argument('--text-weight', type=float, default=recipe.text_weight, metavar='W',
+                     help='weight of the text objective, the readouts at the action queries '
+                     'decoding the instruction, so that the frozen backbone shows what it says '
+                     f'({recipe.text_weight:g}; 0: none, the readouts may ignore it)')
     pre.add_argument('--seed', type=int, default=recipe.seed, help=f'seed ({recipe.seed})')
     pre.add_argument('--no-progress', action='store_true', help='no progress bars')
     pre.set_defaults(func=_pretrain_backbone)

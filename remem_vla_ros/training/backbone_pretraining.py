@@ -16,6 +16,8 @@ Objective, per sample::
     image:  each readout output alone decodes both views at low resolution, minus the dataset's
             mean frame (so the arm, the block and the lights carry the loss, not the table)
     carry:  each readout output also decodes its own input vector (linear)
+    text:   the first ``decoded_readouts`` outputs, where the policy's action queries sit, each
+            decode the instruction's bytes (linear, cross-entropy over 256 byte values)
 
 The readout inputs are a learnable vector per position plus a random vector of random norm up to
 the final norm's scale, sqrt(D): that is what the memory feeds back, so the backbone learns to
@@ -26,6 +28,12 @@ readout vectors are thrown away; only the backbone's weights are written.
 The carried vectors are faded in over the first third of the steps (``carry_ramp``): fed at
 full scale from step 0, they made the readouts' attention random before it had learnt where to
 look, and most runs stayed at the mean frame (BENCHMARKS.md, thirty-fourth attempt).
+
+The text objective is what a VLM's language pretraining gives its outputs: they depend on what
+the instruction says. Without it nothing asks the readouts to read the instruction, and on
+sequential (press three buttons in the instructed order) the six orders' rows differed by
+0.02-0.11 %, so no policy could follow them (``text_weight`` 0); with it, by 50-103 % at the
+action rows (BENCHMARKS.md, thirty-fourth attempt).
 
 Some seeds never leave the trivial solution, decoding the mean frame (the normalised image loss
 stays near 1.0 while the carry loss falls), and the frozen backbone is then blind: on the spatial
@@ -141,14 +149,17 @@ def image_sensitivity(backbone: TinyBackbone, bank: FrameBank, queries: torch.Te
 
 
 class _Objective(nn.Module):
-    """Readout vectors and the two decoders: trained with the backbone, then thrown away."""
+    """Readout vectors and the decoders: trained with the backbone, then thrown away."""
 
-    def __init__(self, width: int, views: int, config: PretrainConfig) -> None:
+    def __init__(self, width: int, views: int, config: PretrainConfig,
+                 instruction_bytes: int) -> None:
         super().__init__()
         self.readouts = nn.Parameter(torch.randn(config.readouts, width) * 0.02)
         pixels = views * config.target_size ** 2 * 3
         self.image = nn.Sequential(nn.Linear(width, 256), nn.GELU(), nn.Linear(256, pixels))
         self.carry = nn.Linear(width, width)
+        if config.text_weight > 0:      # made only then: the init draws stay those of before
+            self.text = nn.Linear(width, instruction_bytes * 256)
 
 
 def _bar(total: int, unit: str, enabled: bool):
@@ -161,6 +172,18 @@ def carry_scale(step: int, config: PretrainConfig) -> float:
     share of the steps (the attention learns where to look before its queries carry noise)."""
     ramp = config.carry_ramp * config.steps
     return min(1.0, step / ramp) if ramp > 0 else 1.0
+
+
+def text_loss(objective: _Objective, rows: torch.Tensor, ids: torch.Tensor,
+              mask: torch.Tensor) -> torch.Tensor:
+    """Cross-entropy of each of ``rows`` (B, r, D) decoding the instruction bytes ``ids``
+    (B, L), averaged over the bytes ``mask`` (B, L) marks (the left padding is not scored)."""
+    B, r, _ = rows.shape
+    logits = objective.text(rows).view(B, r, ids.shape[1], 256)
+    per_byte = F.cross_entropy(logits.flatten(0, 2), ids[:, None].expand(-1, r, -1).flatten(),
+                               reduction='none').view(B, r, -1)
+    weight = mask[:, None].expand_as(per_byte).float()
+    return (per_byte * weight).sum() / weight.sum().clamp(min=1.0)
 
 
 def _targets(images: torch.Tensor, size: int, mean: torch.Tensor) -> torch.Tensor:
@@ -193,7 +216,7 @@ def _attempt(bank: FrameBank, mean: torch.Tensor, seeded: BackboneConfig, views:
     torch.manual_seed(config.seed)
     backbone = TinyBackbone(seeded, views, image_size)
     D = backbone.width
-    objective = _Objective(D, views, config)
+    objective = _Objective(D, views, config, seeded.max_instruction_bytes)
     probe = torch.randn(1, config.readouts, D) * 0.02
     before = image_sensitivity(backbone, bank, probe)
     backbone.requires_grad_(True)
@@ -214,8 +237,8 @@ def _attempt(bank: FrameBank, mean: torch.Tensor, seeded: BackboneConfig, views:
         # What memory feeds back: any direction, any norm up to the final norm's sqrt(D).
         carried = (torch.randn(B, R, D, generator=g) * torch.rand(B, R, 1, generator=g)
                    * carry_scale(step, config))
-        out_rows = backbone.trainable_pass(images, [bank.instructions[int(i)] for i in pick],
-                                           objective.readouts + carried)
+        instructions = [bank.instructions[int(i)] for i in pick]
+        out_rows = backbone.trainable_pass(images, instructions, objective.readouts + carried)
         rows = torch.stack([torch.randperm(R, generator=g)[:config.decoded_readouts]
                             for _ in range(B)])                               # (B, r)
         decoded = objective.image(out_rows.gather(1, rows[..., None].expand(-1, -1, D)))
@@ -223,12 +246,17 @@ def _attempt(bank: FrameBank, mean: torch.Tensor, seeded: BackboneConfig, views:
         image_loss = F.mse_loss(decoded, target) / target_var
         carry_loss = F.mse_loss(objective.carry(out_rows), carried) * 3.0   # E[rand^2] = 1/3
         loss = image_loss + config.carry_weight * carry_loss
+        if config.text_weight > 0:
+            ids, mask = backbone.tokenize(instructions, images.device)
+            text = text_loss(objective, out_rows[:, :config.decoded_readouts], ids, mask)
+            loss = loss + config.text_weight * text
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)
         optimizer.step()
         if step % 50 == 0 or step == config.steps - 1 or step == config.plateau_step:
-            losses.append({'step': step, 'image': image_loss.item(), 'carry': carry_loss.item()})
+            losses.append({'step': step, 'image': image_loss.item(), 'carry': carry_loss.item(),
+                           **({'text': text.item()} if config.text_weight > 0 else {})})
             bar.set_postfix(image=round(losses[-1]['image'], 3),
                             carry=round(losses[-1]['carry'], 3))
         bar.update(1)

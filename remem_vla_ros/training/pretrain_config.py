@@ -32,6 +32,11 @@ class PretrainConfig:
     # the sequential and long_horizon frames did (BENCHMARKS.md, thirty-fourth attempt).
     # 0: full scale from the start (the recipe before).
     carry_ramp: float = 1 / 3
+    # Weight of the text objective: the first decoded_readouts outputs decode the instruction's
+    # bytes. Without it the readouts need not read the instruction, and sequential's six
+    # orders differed by 0.02-0.11 % at the policy's rows (with it 50-103 % at the action rows;
+    # BENCHMARKS.md, thirty-fourth attempt). 0: images and carry alone.
+    text_weight: float = 1.0
     frames: int = 8000           # the frame bank: this many frames, spread over every episode
     # A share of the bank drawn from every episode's first opening_frames frames instead (0:
     # none). The memory tasks show what is to be remembered there (the cue light, on for 3 %
@@ -67,6 +72,8 @@ class PretrainConfig:
                                 f'neither (got {self.opening_frames}, {self.opening_share})')
         if not 0 <= self.carry_ramp < 1:
             raise PretrainError(f'carry_ramp must be in [0, 1), got {self.carry_ramp}')
+        if not self.text_weight >= 0:
+            raise PretrainError(f'text_weight must be >= 0, got {self.text_weight}')
         if self.lr <= 0:
             raise PretrainError(f'lr must be > 0, got {self.lr}')
         if not self.plateau_loss > 0:

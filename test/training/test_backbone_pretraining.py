@@ -168,6 +168,41 @@ def test_the_carried_vectors_fade_in_over_the_first_third_of_the_steps(tmp_path,
     assert fed[0] < 0.05 * width ** 0.5 < 0.2 * width ** 0.5 < fed[-1]
 
 
+def test_the_text_objective_makes_the_action_rows_show_the_instruction(tmp_path, capsys):
+    """Two instructions over the same frames: with the text objective the readouts where the
+    action queries sit tell them apart; with text_weight 0 they barely do (sequential's six
+    orders 0.02-0.11 %: BENCHMARKS.md, thirty-fourth attempt)."""
+    tasks = ('press red, then blue', 'press blue, then red')
+    dataset = write_dataset(tmp_path / 'ds', lengths=(8, 8, 8, 8), size=32, tasks=tasks)
+    config = preset('tiny').replace(**SHORT_TEXT)
+    recipe = replace(RECIPE, plateau_step=RECIPE.steps)      # too short to be checked
+    apart = {}
+    for weight in (1.0, 0.0):
+        out = tmp_path / f'text-{weight:g}'
+        record = pretrain(dataset, out, config, replace(recipe, text_weight=weight))
+        losses = record['losses']
+        if weight:     # about 0.5 nats a byte where it knows the bytes both share, not which
+            assert losses[-1]['text'] < 0.1
+        else:
+            assert 'text' not in losses[-1]
+        backbone = backbone_pretraining.TinyBackbone(
+            replace(config.backbone, pretrained=str(out)), 2, config.image_size)
+        bank = backbone_pretraining.load_frames(LeRobotDataset(dataset), config.camera_names,
+                                                config.image_size, 1)
+        views = bank.images.expand(2, -1, -1, -1, -1)       # one frame, under both instructions
+        with torch.no_grad():
+            rows = backbone.full_pass(views, list(tasks),
+                                      torch.zeros(2, recipe.readouts, backbone.width))
+        rows = rows[:, :recipe.decoded_readouts]
+        apart[weight] = float((rows[0] - rows[1]).norm(dim=-1).mean() / rows.norm(dim=-1).mean())
+    assert apart[1.0] > 0.1 and apart[1.0] > 5 * apart[0.0], apart
+    # A negative weight is a clear error that writes nothing.
+    assert main(['pretrain-backbone', '--dataset', str(dataset), '--out', str(tmp_path / 'c'),
+                 '--text-weight', '-1', '--no-progress']) == 1
+    assert 'text_weight must be >= 0' in capsys.readouterr().err
+    assert not (tmp_path / 'c').exists()
+
+
 def test_model_options_reshape_the_pretrained_backbone(tmp_path, capsys):
     """--model-option backbone.patch_size=8: the weights are for that shape (a policy with the
     same option loads them, the preset's patch 16 is refused); a typo is a clear error."""

@@ -123,7 +123,7 @@ class TinyBackbone(Backbone):
     def embedding_norm(self) -> float:
         return float(self.byte_embed.weight.norm(dim=-1).mean())
 
-    def _tokenize(self, instructions: list[str], device: torch.device
+    def tokenize(self, instructions: list[str], device: torch.device
                   ) -> tuple[torch.Tensor, torch.Tensor]:
         """Left-padded UTF-8 bytes: ids (B, L_text) long, mask (B, L_text) bool."""
         limit = self.config.max_instruction_bytes
@@ -157,7 +157,7 @@ class TinyBackbone(Backbone):
     def _prompt(self, images: torch.Tensor, instructions: list[str]
                 ) -> tuple[torch.Tensor, torch.Tensor]:
         """Prompt embeddings (B, L, D) and their validity mask (B, L) bool."""
-        ids, text_mask = self._tokenize(instructions, images.device)
+        ids, text_mask = self.tokenize(instructions, images.device)
         visual = self._image_tokens(images)
         embeds = torch.cat([self.byte_embed(ids), visual], 1)
         mask = torch.cat([text_mask, torch.ones(visual.shape[:2], dtype=torch.bool,
