@@ -458,7 +458,7 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
 def _probe(args: argparse.Namespace) -> int:
     import json
 
-    from remem_vla_ros.experiments.pad_probe import VARIED, backbone_probe, probe
+    from remem_vla_ros.experiments.pad_probe import SHOWN, VARIED, backbone_probe, probe
     from remem_vla_ros.experiments.readout_probe import PROBED, readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
     if args.decision_tick is None and args.closed_loop:
@@ -475,10 +475,9 @@ def _probe(args: argparse.Namespace) -> int:
         return 2
     first_frame_tasks = VARIED[args.vary][1]
     if args.decision_tick is None and args.task not in first_frame_tasks:
-        shown = 'the block on its start pad' if args.vary == 'start_pad' else 'the cue light'
         print(f'remem-vla probe: the first-frame probe varying {args.vary} is for '
-              f'{" and ".join(first_frame_tasks)} ({shown}); give --decision-tick T for the '
-              f'read-out probe on {args.task}', file=sys.stderr)
+              f'{" and ".join(first_frame_tasks)} ({SHOWN[args.vary]}); give --decision-tick T '
+              f'for the read-out probe on {args.task}', file=sys.stderr)
         return 2
     if args.decision_tick is not None and args.task not in PROBED:
         print(f'remem-vla probe: the read-out probe knows {" and ".join(PROBED)}, not '
@@ -999,16 +998,18 @@ def build_parser() -> argparse.ArgumentParser:
                         'queries (seed 0)')
     probe.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     probe.add_argument('--draws', type=int, default=8, help='noise draws per pad (8)')
-    probe.add_argument('--vary', choices=('start_pad', 'cue'), default='start_pad',
+    probe.add_argument('--vary', choices=('start_pad', 'cue', 'order'), default='start_pad',
                        help='first-frame probe: what its frames differ in (start_pad); cue '
-                       '(visual, long_horizon): the cue light\'s colour, the pad held, '
-                       'stages and memory only')
+                       '(visual, long_horizon): the cue light\'s colour, the pad held; order '
+                       '(sequential): the instruction\'s button order, the frame the same. '
+                       'Cue and order: stages and memory only')
     probe.add_argument('--decision-tick', type=int, metavar='T',
                        help='the read-out probe at policy tick T (10 Hz) instead')
-    probe.add_argument('--task', choices=('spatial', 'visual', 'long_horizon'),
+    probe.add_argument('--task', choices=('spatial', 'visual', 'long_horizon', 'sequential'),
                        default='spatial',
-                       help='the task (spatial); the first-frame probe takes spatial or '
-                            'long_horizon, the read-out probe spatial or visual')
+                       help='the task (spatial); the first-frame probe takes spatial and '
+                            'long_horizon (pads), visual and long_horizon (cue), sequential '
+                            '(order); the read-out probe spatial or visual')
     probe.add_argument('--per-answer', '--per-pad', type=int, default=20, dest='per_answer',
                        help='read-out probe: episodes per answer, e.g. per start pad (20)')
     probe.add_argument('--closed-loop', type=int, default=0, metavar='N',

@@ -22,6 +22,11 @@ instead, the pad held: the same stages and memory, no chunk. A frozen backbone k
 pretraining frames varied in: long_horizon's own barely tells the cue colours apart (BENCHMARKS.md,
 thirty-third attempt), and no policy on it can remember what it does not see.
 
+With ``vary='order'`` (sequential) the frame is the same and the instruction differs: the six
+button orders. The first press is the instruction's first colour; a backbone pretrained on the
+images alone showed the orders 0.02-0.11 % apart, and no policy on it followed them (thirty-fourth
+attempt; ``pretrain-backbone --text-weight`` is the remedy).
+
 ``backbone_probe`` reports the backbone rows alone for a ``remem-vla pretrain-backbone``
 directory, before any policy trains on it: the rows a fresh policy's queries (seed 0) read
 there, which are what its connector and memory would start from.
@@ -37,13 +42,19 @@ from typing import Any
 
 import numpy as np
 
+from remem_vla_ros.sim.tasks.sequential import ORDERS as SEQUENTIAL_ORDERS
+
 PADS = ('left', 'middle', 'right')
 TASKS = ('spatial', 'long_horizon')    # the tasks whose first frame shows the block on its pad
 CUES = ('red', 'green', 'yellow')
 CUE_TASKS = ('visual', 'long_horizon')   # ... and the cue light on
+ORDER_TASKS = ('sequential',)            # the instruction names the buttons' order
 # What the probe varies -> its values and the tasks whose first frame shows it.
-VARIED = {'start_pad': (PADS, TASKS), 'cue': (CUES, CUE_TASKS)}
-VARIED_NAME = {'start_pad': 'pad', 'cue': 'cue'}       # in the report's keys
+VARIED = {'start_pad': (PADS, TASKS), 'cue': (CUES, CUE_TASKS),
+          'order': (SEQUENTIAL_ORDERS, ORDER_TASKS)}
+VARIED_NAME = {'start_pad': 'pad', 'cue': 'cue', 'order': 'order'}    # in the report's keys
+SHOWN = {'start_pad': 'the block on its start pad', 'cue': 'the cue light',
+         'order': 'the instruction'}     # what the first frame or prompt shows, for errors
 
 
 def _relative(rows) -> list[float]:
@@ -162,8 +173,9 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
           options: dict[str, Any] | None = None, vary: str = 'start_pad') -> dict[str, Any]:
     """The report for ``task`` played with ``options`` and the first frame per value of
     ``vary`` (a key of VARIED). ``vary='cue'`` (visual, long_horizon) renders the first frame
-    per cue colour, the light on, and reports the stages and memory alone: the first chunk
-    does not depend on the cue.
+    per cue colour, the light on, and ``vary='order'`` (sequential) the same frame per
+    instructed button order; both report the stages and memory alone (the first chunk is
+    compared with the expert's per pad).
 
     :raises ValueError: a task whose first frame does not show ``vary``, or ``vary`` among the
         options.
@@ -189,10 +201,10 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
         if tick in (6, config.memory.chunk_interval + 1):
             remembered[f'after_{tick}_ticks'] = {'frame': _relative(memory.frame),
                                                  'chunk': _relative(memory.chunk)}
-    if vary == 'cue':
+    if vary != 'start_pad':     # the first chunk is compared with the expert's per pad only
         return {'checkpoint': str(checkpoint), 'task': task, 'options': options, 'seed': seed,
                 'backbone': config.backbone.identity, 'varied': vary,
-                f'{VARIED_NAME[vary]}_difference_vs_{values[0]}': stages,   # green, yellow
+                f'{VARIED_NAME[vary]}_difference_vs_{values[0]}': stages,   # the others
                 f'memory_difference_vs_{values[0]}': remembered}
     # The same frames as a dataset stores them, for the first chunk's codec gap below.
     stored = resize(torch.from_numpy(np.stack([[as_stored(view) for view in views]

@@ -75,6 +75,32 @@ def test_varying_the_cue_reports_the_stages_and_memory_per_colour(tmp_path, caps
     assert set(report['memory_difference_vs_red']) == {'after_6_ticks', 'after_31_ticks'}
 
 
+def test_varying_the_order_reports_the_stages_and_memory_per_instruction(tmp_path, capsys):
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'sequential', '--vary',
+                 'order']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['varied'] == 'order' and 'joint0_at_chunk_end' not in report
+    stages = report['order_difference_vs_red,green,yellow']      # the five other orders
+    assert all(len(v) == 5 and min(v) > 0 for v in stages.values())
+    assert set(report['memory_difference_vs_red,green,yellow']) == {'after_6_ticks',
+                                                                    'after_31_ticks'}
+    # The orders differ in the prompt alone: on the same frame the state's rows are equal.
+    from remem_vla_ros.sim.scene import Scene
+    from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+    scenes = [Scene(UR5Kinematics(), 'sequential', 100_000, {'order': order})
+              for order in ('red,green,yellow', 'yellow,green,red')]
+    assert np.array_equal(scenes[0].frames()['third_person'], scenes[1].frames()['third_person'])
+    assert scenes[0].episode.instruction != scenes[1].episode.instruction
+    # Refused: the order on another task, and an order fixed while it is varied.
+    assert main(['probe', '--checkpoint', str(checkpoint), '--vary', 'order']) == 2
+    assert 'varying order is for sequential (the instruction)' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'sequential', '--vary',
+                 'order', '--task-option', 'order=red,green,yellow']) == 1
+    assert 'plays every order' in capsys.readouterr().err
+    assert capsys.readouterr().out == ''
+
+
 def test_the_cue_frames_differ_only_in_the_light():
     from remem_vla_ros.sim.scene import Scene
     from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
@@ -165,6 +191,11 @@ def test_a_pretrained_backbone_is_probed_as_a_fresh_policy_on_it_reads_it(backbo
     assert main(['probe', '--backbone', str(backbone_dir)]) == 0
     pads = json.loads(capsys.readouterr().out)
     assert set(pads['pad_difference_vs_left']) == set(rows) and pads['task'] == 'spatial'
+    # And the instructed orders, on sequential.
+    assert main(['probe', '--backbone', str(backbone_dir), '--task', 'sequential', '--vary',
+                 'order']) == 0
+    orders = json.loads(capsys.readouterr().out)['order_difference_vs_red,green,yellow']
+    assert set(orders) == set(rows) and all(len(v) == 5 for v in orders.values())
 
 
 def test_the_backbone_probe_refuses_what_it_cannot_read(backbone_dir, tmp_path, capsys):
