@@ -53,13 +53,15 @@ $(STAMP): setup.py
 	$(PY) -m pip install --quiet --disable-pip-version-check --use-pep517 -e '.[ros-pypi,test]'
 	touch $@
 
-# The closed-loop memory demo through the real ROS graph, with both committed checkpoints:
-# spatial memory (tiny-memory-dual) and visual memory (tiny-memory-visual, trained with the
-# block order fixed; its RECIPE.md).
+# The closed-loop memory demo through the real ROS graph, with the three committed checkpoints:
+# spatial memory (tiny-memory-dual), visual memory (tiny-memory-visual, trained with the block
+# order fixed; its RECIPE.md) and sequential memory (tiny-memory-sequential).
 demo: $(STAMP)
 	$(VENV)/bin/remem-vla demo --out demo/spatial
 	$(VENV)/bin/remem-vla demo --checkpoint checkpoints/tiny-memory-visual --tasks visual \
 		--task-option visual:order=red,green,yellow --out demo/visual
+	$(VENV)/bin/remem-vla demo --checkpoint checkpoints/tiny-memory-sequential \
+		--tasks sequential --out demo/sequential
 
 # The mock arm alone, driven by a scripted trajectory stream.
 arm-demo: $(STAMP)

@@ -80,3 +80,23 @@ def test_the_committed_visual_checkpoint_touches_the_cued_block_after_the_light_
                       checkpoint=str(VISUAL_CHECKPOINT), progress=False, execute_ticks=15,
                       ddim_steps=5)
     assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
+
+
+SEQUENTIAL_CHECKPOINT = ROOT / 'checkpoints' / 'tiny-memory-sequential'
+
+
+def test_the_committed_sequential_checkpoint_presses_the_buttons_in_the_instructed_order():
+    """Three closed-loop fast-mode episodes with three different first buttons (seeds
+    100009-100011): each is won, so memory told the policy which presses were done at READY,
+    where the frame looks the same before every press (its RECIPE.md: 47 of 60; with no
+    recurrent queries 0 of 60)."""
+    from remem_vla_ros.sim.evaluation import evaluate
+    from remem_vla_ros.sim.tasks import make_episode
+    assert (SEQUENTIAL_CHECKPOINT / 'RECIPE.md').is_file(), 'it must say how it was made'
+    assert [make_episode('sequential', seed).info['order']
+            for seed in range(100_009, 100_012)] == ['green,yellow,red', 'yellow,green,red',
+                                                      'red,yellow,green']
+    result = evaluate('sequential', 3, 'checkpoint', seed=100_009,
+                      checkpoint=str(SEQUENTIAL_CHECKPOINT), progress=False, execute_ticks=15,
+                      ddim_steps=5)
+    assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
