@@ -41,7 +41,18 @@ ABLATION_VISUAL_ARGS ?= --tasks visual --task-option visual:order=red,green,yell
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
-.PHONY: venv demo arm-demo ablation ablation-visual test bench bench-model bench-bag2dataset \
+# The sequential-memory ablation from nothing ("thirty-fifth attempt": press three buttons in the
+# instructed order; its own 128-wide backbone, pretrained by the ablation with the text
+# objective; two variants side by side, about 3.5 hours on 2 CPU cores). The rows in
+# BENCHMARKS.md were run stage by stage on the dataset and backbone this command writes.
+ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk --jobs 2 \
+	--demos 100 --balanced --steps 16000 --eval-episodes 60 --ros-episodes 0 \
+	--execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 --image-format png \
+	--backbone-steps 3000 \
+	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
+	$(ABLATION_RECIPE)
+
+.PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential test bench bench-model bench-bag2dataset \
 	bench-gpu docs clean
 
 venv: $(STAMP)
@@ -73,6 +84,9 @@ ablation: $(STAMP)
 
 ablation-visual: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation-visual $(ABLATION_VISUAL_ARGS)
+
+ablation-sequential: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-sequential $(ABLATION_SEQUENTIAL_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test
