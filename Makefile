@@ -52,8 +52,8 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
-.PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential test bench bench-model bench-bag2dataset \
-	bench-gpu docs clean
+.PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential test bench bench-model \
+	bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
