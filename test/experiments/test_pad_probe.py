@@ -213,3 +213,13 @@ def test_the_backbone_probe_refuses_what_it_cannot_read(backbone_dir, tmp_path, 
     assert exit_.value.code == 2
     assert 'not allowed with argument' in capsys.readouterr().err
     assert capsys.readouterr().out == ''
+
+
+def test_the_cli_offers_what_the_probe_varies():
+    """--vary's choices are spelled out in the parser (building it must not import the
+    simulator); they must stay the probe's VARIED keys."""
+    from remem_vla_ros.cli.main import build_parser
+    from remem_vla_ros.experiments.pad_probe import VARIED
+    probe_parser = build_parser()._subparsers._group_actions[0].choices['probe']
+    vary = next(a for a in probe_parser._actions if a.dest == 'vary')
+    assert tuple(vary.choices) == tuple(VARIED)
