@@ -26,7 +26,8 @@ VARIANTS = {
     'episodic': [{'pushes': n} for n in (2, 3, 4, 5)],
     'visual': [{'cue': c, 'order': 'yellow,red,green'} for c in ('red', 'green', 'yellow')]
     + [{'delay_s': 0.0}, {'cue_s': 0.5}],
-    'sequential': [{'order': o} for o in ('red,green,yellow', 'yellow,green,red')],
+    'sequential': [{'order': o} for o in ('red,green,yellow', 'yellow,green,red')]
+    + [{'pause_s': 4.0}, {'pause_s': 0.0}],
     'long_horizon': [{'cue': 'green', 'start_pad': 'right'}, {'duration_s': 90.0}],
 }
 
@@ -151,6 +152,18 @@ def test_ik_reaches_every_waypoint_on_one_branch(kinematics):
         qs = np.array([q for _, q, _ in expert.keyframes])
         assert np.abs(np.diff(qs, axis=0)).max() < 1.5, task   # no branch flips
         np.testing.assert_allclose(qs[0], HOME)
+
+
+def test_sequential_pause_s_is_the_rest_before_every_press(kinematics):
+    short, long = (Expert(make_episode('sequential', 0, order='red,green,yellow', pause_s=p),
+                          kinematics) for p in (PAUSE_S, 4.0))
+    # Four rests at READY (one before each press, one after the last) grow by 3.5 s each.
+    assert long.duration - short.duration == pytest.approx(4 * (4.0 - PAUSE_S))
+    rests = [w.seconds for w in make_episode('sequential', 0, pause_s=4.0).waypoints
+             if w.tip == READY and w.seconds == 4.0]
+    assert len(rests) == 4
+    with pytest.raises(ValueError, match=r'pause_s must be in \[0, 30\], got -1'):
+        make_episode('sequential', 0, pause_s=-1)
 
 
 def test_temporal_holds_are_measured_as_planned(kinematics):

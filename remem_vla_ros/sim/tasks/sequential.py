@@ -26,7 +26,11 @@ ORDERS = tuple(','.join(p) for p in itertools.permutations(BUTTON_XY))
 class Sequential(Task):
     name = 'sequential'
     memory = 'which buttons are already pressed (sequential memory)'
-    options = (Option('order', 'button colours in the order to press them', choices=ORDERS),)
+    options = (Option('order', 'button colours in the order to press them', choices=ORDERS),
+               # Longer than a chunk interval (3 s at 10 Hz), the pauses ask for long-term
+               # memory: a still frame for many ticks before every decision.
+               Option('pause_s', 'seconds the arm rests at READY before each press',
+                      kind=float, bounds=(0.0, 30.0), default=PAUSE_S))
 
     def build(self, rng, options):
         world = World(buttons=[Button(name, np.array(xy), color=COLORS[name])
@@ -43,10 +47,11 @@ class Sequential(Task):
 
     def plan(self, info, decisions):
         # The arm pauses at READY before each decision, so the decision frames are still ones.
-        moves = [*ready(seconds=1.5), *wait(READY, False, PAUSE_S)]
+        pause = info['pause_s']
+        moves = [*ready(seconds=1.5), *wait(READY, False, pause)]
         for name in decisions['presses']:
             moves += [*press(BUTTON_XY[name], seconds=1.0), *ready(seconds=1.0),
-                      *wait(READY, False, PAUSE_S)]
+                      *wait(READY, False, pause)]
         return moves + wait(READY, False, 1.0)
 
     def failure(self, episode):
