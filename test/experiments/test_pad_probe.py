@@ -216,10 +216,15 @@ def test_the_backbone_probe_refuses_what_it_cannot_read(backbone_dir, tmp_path, 
 
 
 def test_the_cli_offers_what_the_probe_varies():
-    """--vary's choices are spelled out in the parser (building it must not import the
-    simulator); they must stay the probe's VARIED keys."""
+    """--vary's and --task's choices are spelled out in the parser (building it must not
+    import the simulator); they must stay the probe's VARIED keys, and the tasks the two probes
+    take (the first-frame probe's per varied quantity, the read-out probe's PROBED)."""
     from remem_vla_ros.cli.main import build_parser
     from remem_vla_ros.experiments.pad_probe import VARIED
+    from remem_vla_ros.experiments.readout_probe import PROBED
     probe_parser = build_parser()._subparsers._group_actions[0].choices['probe']
-    vary = next(a for a in probe_parser._actions if a.dest == 'vary')
+    vary, task = (next(a for a in probe_parser._actions if a.dest == dest)
+                  for dest in ('vary', 'task'))
     assert tuple(vary.choices) == tuple(VARIED)
+    probed = {t for _, tasks in VARIED.values() for t in tasks} | set(PROBED)
+    assert set(task.choices) == probed and len(task.choices) == len(probed)
