@@ -52,8 +52,22 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
-.PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential test bench bench-model \
-	bench-bag2dataset bench-gpu docs clean
+# Sequential with a 4 s rest at READY before each press ("thirty-sixth attempt"), longer than a
+# chunk interval (k = 30 ticks, 3 s): does long-term memory help where the frame level must hold
+# the count through 40 still ticks? On the frozen backbone of tiny-memory-sequential (the same
+# weights as the thirty-fifth attempt's), three variants side by side, about 1.7 hours on 2 CPU
+# cores. BENCHMARKS.md's rows are from this command, run on /work/exp/s43/backbone-text (those
+# weights).
+ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential --task-option sequential:pause_s=4 \
+	--variants dual frame chunk --jobs 3 --demos 100 --balanced --steps 16000 \
+	--eval-episodes 60 --ros-episodes 0 --execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 \
+	--image-format png --backbone-steps 0 \
+	--train-option model.backbone.pretrained=checkpoints/tiny-memory-sequential \
+	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
+	$(ABLATION_RECIPE)
+
+.PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential ablation-sequential-pause \
+	test bench bench-model bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -87,6 +101,10 @@ ablation-visual: $(STAMP)
 
 ablation-sequential: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation-sequential $(ABLATION_SEQUENTIAL_ARGS)
+
+ablation-sequential-pause: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-sequential-pause \
+		$(ABLATION_SEQUENTIAL_PAUSE_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test
