@@ -55,7 +55,7 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 # Sequential with a 4 s rest at READY before each press ("thirty-sixth attempt"), longer than a
 # chunk interval (k = 30 ticks, 3 s): does long-term memory help where the frame level must hold
 # the count through 40 still ticks? On the frozen backbone of tiny-memory-sequential (the same
-# weights as the thirty-fifth attempt's), three variants side by side, about 1.7 hours on 2 CPU
+# weights as the thirty-fifth attempt's), three variants side by side, about 2 hours on 2 CPU
 # cores. BENCHMARKS.md's rows are from this command, run on /work/exp/s43/backbone-text (those
 # weights).
 ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential --task-option sequential:pause_s=4 \
