@@ -27,8 +27,10 @@ class Sequential(Task):
     name = 'sequential'
     memory = 'which buttons are already pressed (sequential memory)'
     options = (Option('order', 'button colours in the order to press them', choices=ORDERS),
-               # Longer than a chunk interval (3 s at 10 Hz), the pauses ask for long-term
-               # memory: a still frame for many ticks before every decision.
+               # Longer than a chunk interval (3 s at 10 Hz), the rests ask for long-term
+               # memory: a still frame for many ticks before every decision. Longer than the
+               # 30-step action chunk they also ask when to leave READY (BENCHMARKS.md,
+               # thirty-sixth attempt: at 4 s every memory level failed).
                Option('pause_s', 'seconds the arm rests at READY before each press',
                       kind=float, bounds=(0.0, 30.0), default=PAUSE_S))
 
