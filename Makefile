@@ -30,13 +30,16 @@ ABLATION_ARGS ?= --tasks spatial --variants dual none chunk frame dual-no-pop du
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-dual \
 	$(ABLATION_RECIPE)
 
+# What the single-task ablations below share: 100 balanced PNG demos with perturbations,
+# 16,000 steps, 60 fast-mode evaluation episodes with chunks followed 15 ticks, 5 DDIM steps.
+ABLATION_ONE_TASK := --demos 100 --balanced --steps 16000 --eval-episodes 60 --ros-episodes 0 \
+	--execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 --image-format png
+
 # The visual-memory ablation as last run ("twenty-sixth attempt": the block order fixed, the
 # 128-wide frozen backbone that checkpoints/tiny-memory-visual holds, the memory levels against
 # each other; two variants side by side, about 80 min a pair on 2 CPU cores).
 ABLATION_VISUAL_ARGS ?= --tasks visual --task-option visual:order=red,green,yellow \
-	--variants dual none frame chunk --jobs 2 --demos 100 --balanced --steps 16000 \
-	--eval-episodes 60 --ros-episodes 0 --execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 \
-	--image-format png --backbone-steps 0 \
+	--variants dual none frame chunk --jobs 2 $(ABLATION_ONE_TASK) --backbone-steps 0 \
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-visual \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
@@ -46,9 +49,7 @@ ABLATION_VISUAL_ARGS ?= --tasks visual --task-option visual:order=red,green,yell
 # objective; two variants side by side, about 3.5 hours on 2 CPU cores). The rows in
 # BENCHMARKS.md were run stage by stage on the dataset and backbone this command writes.
 ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk --jobs 2 \
-	--demos 100 --balanced --steps 16000 --eval-episodes 60 --ros-episodes 0 \
-	--execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 --image-format png \
-	--backbone-steps 3000 \
+	$(ABLATION_ONE_TASK) --backbone-steps 3000 \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
@@ -59,9 +60,7 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 # cores. BENCHMARKS.md's rows are from this command, run on /work/exp/s43/backbone-text (those
 # weights).
 ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential --task-option sequential:pause_s=4 \
-	--variants dual frame chunk --jobs 3 --demos 100 --balanced --steps 16000 \
-	--eval-episodes 60 --ros-episodes 0 --execute-ticks 15 --ddim-steps 5 --perturb-rate 0.3 \
-	--image-format png --backbone-steps 0 \
+	--variants dual frame chunk --jobs 3 $(ABLATION_ONE_TASK) --backbone-steps 0 \
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-sequential \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
