@@ -58,8 +58,11 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 # the count through 40 still ticks? On the frozen backbone of tiny-memory-sequential (the same
 # weights as the thirty-fifth attempt's), three variants side by side, about 2 hours on 2 CPU
 # cores. BENCHMARKS.md's rows are from this command, run on /work/exp/s43/backbone-text (those
-# weights).
-ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential --task-option sequential:pause_s=4 \
+# weights). `make ablation-sequential-pause SEQUENTIAL_PAUSE_S=2` runs the 2 s rests (shorter
+# than a chunk interval, so leaving READY needs no timing); each rest has its own runs/ folder.
+SEQUENTIAL_PAUSE_S ?= 4
+ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
+	--task-option sequential:pause_s=$(SEQUENTIAL_PAUSE_S) \
 	--variants dual frame chunk --jobs 3 $(ABLATION_ONE_TASK) --backbone-steps 0 \
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-sequential \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
@@ -102,7 +105,7 @@ ablation-sequential: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation-sequential $(ABLATION_SEQUENTIAL_ARGS)
 
 ablation-sequential-pause: $(STAMP)
-	$(VENV)/bin/remem-vla ablation --out runs/ablation-sequential-pause \
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-sequential-pause$(SEQUENTIAL_PAUSE_S) \
 		$(ABLATION_SEQUENTIAL_PAUSE_ARGS)
 
 test: $(STAMP)
