@@ -480,8 +480,9 @@ def _probe(args: argparse.Namespace) -> int:
               f'for the read-out probe on {args.task}', file=sys.stderr)
         return 2
     if args.decision_tick is not None and args.task not in PROBED:
-        print(f'remem-vla probe: the read-out probe knows {" and ".join(PROBED)}, not '
-              f'{args.task}', file=sys.stderr)
+        known = list(PROBED)
+        print(f'remem-vla probe: the read-out probe knows {", ".join(known[:-1])} and '
+              f'{known[-1]}, not {args.task}', file=sys.stderr)
         return 2
     if not _execute_ticks_valid(args, 'probe') or not _ddim_steps_valid(args, 'probe'):
         return 2
@@ -984,7 +985,11 @@ def build_parser() -> argparse.ArgumentParser:
                     'the block of that colour and the left block\'s colour (only the frame shows '
                     'it; scored on a balanced subset, episodes_scored), and T = 47 is the '
                     'touch\'s decision (the arm rests at READY, the light is dark; it leaves at '
-                    '50). With --closed-loop N '
+                    '50). Sequential: the button of the decision at or after T (next_button) '
+                    'and of the one before (previous_button, which only memory holds at the '
+                    'next decision); with the default 0.5 s rests the decisions are ticks 20, '
+                    '65 and 110 (pause_s=P: 10 * (1.5 + P + d * (4 + P)), d = 0, 1, 2). '
+                    'With --closed-loop N '
                     'too: run N closed-loop episodes of the checkpoint (fast mode) and print, '
                     'per label and stage at tick T of the policy\'s own history, how often '
                     'the read-out fitted on the teacher-forced episodes names its label, and how '

@@ -13,9 +13,16 @@ and does not combine them. (Not tick 50: the arm leaves READY then, and the stat
 millimetres of the move name the slot without any memory.) With the block order fixed
 (``--task-option order=...``, as checkpoints/tiny-memory-visual was trained) there is no
 lookup: the cue is the one label, the episodes take turns over it, and the slot follows from
-it. This feeds a checkpoint perturbed expert episodes, teacher-forced (the policy's chunks
-are not executed; its memory advances on the expert's frames and state, as in training), an
-equal number per answer. At tick T it asks, per label and stage of the model, whether a
+it. Sequential: at any tick up to the third decision (the expert leaves READY at ticks 20,
+65 and 110 with the default 0.5 s rests), ``next_button``, the button of the decision at or
+after the tick, which the instruction names given how many presses are done; after the first
+decision also ``previous_button``, the one of the decision before, which at the next decision
+only memory holds (the buttons look the same after a press). The press count is the same in
+every episode at one tick: it is what the probes at the three decision ticks differ in.
+
+This feeds a checkpoint perturbed expert episodes, teacher-forced (the policy's chunks are not
+executed; its memory advances on the expert's frames and state, as in training), an equal
+number per answer. At tick T it asks, per label and stage of the model, whether a
 linear read-out names the label:
 
     chunk / frame memory state -> backbone rows at the chunk-memory, frame-memory and action
@@ -53,7 +60,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from remem_vla_ros.sim.tasks.common import COLORS
+from remem_vla_ros.sim.tasks.common import COLORS, PAUSE_S
 
 PADS = ('left', 'middle', 'right')
 SLOTS = ('left', 'middle', 'right')            # the visual task's slots, SLOT_XY's order
@@ -73,14 +80,33 @@ class ProbedTask:
     values: tuple[tuple[str, ...], ...]      # per label, its values (the read-out's classes)
     balanced: tuple[str, ...]                # the task options ``episode`` sets
     order_fixed: bool = False                # visual: every episode's block order is one
+    presses_done: int = 0                    # sequential: before the tick probed
 
-    def with_options(self, options: dict[str, Any]) -> ProbedTask:
-        """The task as its episodes are played with ``options``: visual with its block order
-        fixed reads the cue only (the left block never changes, the slot follows from the
-        cue), and its episodes take turns over the cue alone."""
+    def with_options(self, options: dict[str, Any], tick: int = 0) -> ProbedTask:
+        """The task as its episodes are played with ``options`` and probed at ``tick``:
+        visual with its block order fixed reads the cue only (the left block never changes,
+        the slot follows from the cue), and its episodes take turns over the cue alone.
+        Sequential reads the button of the decision at or after ``tick``, and the one before
+        it (none up to the first decision).
+
+        :raises ValueError: sequential past its third decision (nothing is left to decide).
+        """
         if self.task == 'visual' and 'order' in options:
             return replace(self, labels=('cue',), values=(tuple(COLORS),), balanced=('cue',),
                            order_fixed=True)
+        if self.task == 'sequential':
+            from remem_vla_ros.sim.evaluation import POLICY_HZ
+            from remem_vla_ros.sim.tasks.sequential import decision_times_s
+            decisions = [round(t * POLICY_HZ)
+                         for t in decision_times_s(float(options.get('pause_s', PAUSE_S)))]
+            done = sum(d < tick for d in decisions)
+            if done == len(decisions):
+                raise ValueError(f'sequential\'s last decision is at tick {decisions[-1]} '
+                                 f'(decisions at {", ".join(map(str, decisions))}): nothing '
+                                 f'is left to decide at tick {tick}')
+            labels = ('previous_button', 'next_button') if done else ('next_button',)
+            return replace(self, labels=labels, values=(tuple(COLORS),) * len(labels),
+                           presses_done=done)
         return self
 
     def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
@@ -92,6 +118,16 @@ class ProbedTask:
             return seed + index, {'start_pad': PADS[k]}
         if self.order_fixed:
             return seed + index, {'cue': tuple(COLORS)[k]}
+        if self.task == 'sequential':
+            # The next button takes turns; of the two others, the one pressed before it turns
+            # with the round and the answer, so it is as balanced (any number of rounds).
+            rounds, done = index // 3, self.presses_done
+            following = tuple(COLORS)[k]
+            others = [c for c in COLORS if c != following]
+            before = others.pop((rounds + k) % 2)
+            order = [*others[:max(0, done - 1)], *([before] if done else []), following,
+                     *others[max(0, done - 1):], *([] if done else [before])]
+            return seed + index, {'order': ','.join(order)}
         # visual: the cue takes turns, and the cue's slot turns with the round, so both
         # labels are balanced; of the two orders that put the cue there, the round picks one.
         cue, rounds = tuple(COLORS)[k], index // 3
@@ -109,6 +145,10 @@ class ProbedTask:
         if self.order_fixed:
             return {'cue': info['cue']}
         order = info['order'].split(',')
+        if self.task == 'sequential':
+            done = self.presses_done
+            return {'next_button': order[done], **({'previous_button': order[done - 1]}
+                                                    if done else {})}
         return {'cue': info['cue'], 'left_block': order[0],
                 'slot': SLOTS[order.index(info['cue'])]}
 
@@ -125,6 +165,8 @@ PROBED = {
     # and the order's remaining colour), and only the frame shows it.
     'visual': ProbedTask('visual', ('cue', 'left_block', 'slot'),
                          (tuple(COLORS), tuple(COLORS), SLOTS), ('cue', 'order')),  # 47
+    # Labelled by the tick probed: ProbedTask.with_options.
+    'sequential': ProbedTask('sequential', ('next_button',), (tuple(COLORS),), ('order',)),
 }
 
 
@@ -344,7 +386,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     if task not in PROBED:
         raise ValueError(f'the read-out probe knows the tasks {", ".join(PROBED)}, not {task!r}')
     task_options = dict(options or {})
-    probed = PROBED[task].with_options(task_options)
+    probed = PROBED[task].with_options(task_options, tick)
     forced = sorted(set(task_options) & set(probed.balanced))
     if forced:
         raise ValueError(f'the probe sets {task}\'s {", ".join(probed.balanced)} itself, '

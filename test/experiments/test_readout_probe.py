@@ -174,6 +174,66 @@ def test_the_visual_probe_episodes_balance_the_cue_and_its_slot(per_answer):
     assert len(kept) == 3 * counts.min() and list(kept) == sorted(set(kept))
 
 
+@pytest.mark.parametrize('per_answer', [2, 5])
+@pytest.mark.parametrize('tick, done', [(20, 0), (21, 1), (65, 1), (110, 2)])
+def test_the_sequential_probe_labels_the_decision_at_or_after_its_tick(tick, done, per_answer):
+    """At the default 0.5 s rests the expert leaves READY at ticks 20, 65 and 110. A tick is
+    labelled by the decision at or after it (next_button) and the one before (previous_button),
+    both as frequent in every class, whatever the number of rounds."""
+    probed = PROBED['sequential'].with_options({}, tick)
+    assert probed.presses_done == done
+    assert probed.labels == (('previous_button',) if done else ()) + ('next_button',)
+    episodes = [probed.episode(i, 100_000) for i in range(3 * per_answer)]
+    infos = [_episode_info('sequential', seed, options) for seed, options in episodes]
+    assert len({seed for seed, _ in episodes}) == len(episodes)
+    labels = probed.classes(infos)
+    for label in probed.labels:
+        assert (np.bincount(labels[label], minlength=3) == per_answer).all(), label
+    for info, next_button in zip(infos, labels['next_button']):
+        assert info['order'].split(',')[done] == tuple(COLORS)[next_button]
+    if done:
+        for info, previous in zip(infos, labels['previous_button']):
+            assert info['order'].split(',')[done - 1] == tuple(COLORS)[previous]
+
+
+def test_the_sequential_probe_follows_the_rests_and_refuses_a_tick_past_the_last_decision():
+    assert PROBED['sequential'].with_options({'pause_s': 4.0}, 55).presses_done == 0
+    assert PROBED['sequential'].with_options({'pause_s': 4.0}, 56).presses_done == 1
+    assert PROBED['sequential'].with_options({'pause_s': 4.0}, 215).presses_done == 2
+    with pytest.raises(ValueError, match="sequential's last decision is at tick 110 "
+                       r'\(decisions at 20, 65, 110\): nothing is left to decide at tick 111'):
+        PROBED['sequential'].with_options({}, 111)
+
+
+def test_the_sequential_probe_reads_the_press_under_way(tmp_path, capsys):
+    """Tick 24 with no rests (pause_s=0: decisions at ticks 15, 55, 95) is most of the way to
+    the first button: the frame and the state show where the arm goes, so every stage that
+    sees them names previous_button, and so does the frame memory, fed the ticks since the
+    arm left READY. The chunk memory is not written before tick 30: the same in every
+    episode, at chance."""
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'sequential',
+                 '--decision-tick', '24', '--per-answer', '3', '--task-option', 'pause_s=0',
+                 '--closed-loop', '1', '--execute-ticks', '15', '--ddim-steps', '2',
+                 '--no-progress']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['task'] == 'sequential' and report['options'] == {'pause_s': 0.0}
+    assert report['episodes_scored'] == {'previous_button': 9, 'next_button': 9}
+    assert report['chunk_end_joint0']['by'] == 'next_button'
+    accuracy = report['held_out_accuracy']['previous_button']
+    for stage in ('frame_memory_state', 'backbone_action_rows', 'connector_action_features',
+                  'action_condition'):
+        assert accuracy[stage] == 1.0, stage
+    assert accuracy['chunk_memory_state'] == 0.333
+    (episode,) = report['closed_loop']['episodes']
+    assert set(episode) == {'seed', 'previous_button', 'next_button', 'success', 'cause'}
+    # The probe balances the order itself.
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'sequential',
+                 '--decision-tick', '20', '--task-option', 'order=red,green,yellow',
+                 '--no-progress']) == 1
+    assert "sets sequential's order itself" in capsys.readouterr().err
+
+
 def test_at_the_first_tick_the_visual_frame_names_cue_and_left_block_but_not_their_lookup(
         tmp_path):
     """The first frames show the light and the blocks (no perturbation yet): every stage
@@ -297,7 +357,7 @@ def test_task_options_the_probe_balances_or_the_task_lacks_are_refused(tmp_path,
     assert 'plays every start_pad' in capsys.readouterr().err
     assert main(['probe', '--checkpoint', checkpoint, '--task', 'long_horizon',
                  '--decision-tick', '2']) == 2
-    assert 'the read-out probe knows spatial and visual, not long_horizon' in \
+    assert 'the read-out probe knows spatial, visual and sequential, not long_horizon' in \
         capsys.readouterr().err
     assert main(['probe', '--checkpoint', checkpoint, '--task', 'visual', '--decision-tick',
                  '2', '--task-option', 'cue_s=99']) == 2

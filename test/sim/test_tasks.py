@@ -11,8 +11,10 @@ import pytest
 from remem_vla_ros.sim.render import THIRD_PERSON, render, wrist_camera
 from remem_vla_ros.sim.tasks import Expert, HOME, make_episode, READY, run_expert, TASKS
 from remem_vla_ros.sim.tasks.common import PAUSE_S, PRESS_DWELL_S
+from remem_vla_ros.sim.tasks.sequential import decision_times_s
 from remem_vla_ros.sim.tasks.temporal import best_hazard
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
+from remem_vla_ros.sim.world import fingertip
 
 
 @pytest.fixture(scope='module')
@@ -164,6 +166,24 @@ def test_sequential_pause_s_is_the_rest_before_every_press(kinematics):
     assert len(rests) == 4
     with pytest.raises(ValueError, match=r'pause_s must be in \[0, 30\], got -1'):
         make_episode('sequential', 0, pause_s=-1)
+
+
+@pytest.mark.parametrize('pause', [PAUSE_S, 2.0, 4.0])
+def test_sequential_decision_times_are_when_the_expert_leaves_ready(pause, kinematics):
+    """The read-out probe labels a tick by the presses before it: the decision times must be
+    the expert's, resting at READY until then and moving right after."""
+    expert = Expert(make_episode('sequential', 0, pause_s=pause), kinematics)
+
+    def off_ready(t: float) -> float:
+        return float(np.linalg.norm(fingertip(*kinematics.tool0_transform(expert.at(t)[0]))
+                                    - np.array(READY)))
+    times = decision_times_s(pause)
+    assert len(times) == 3
+    for t in times:
+        assert off_ready(t - pause) < 1e-3 and off_ready(t) < 1e-3, t
+        assert off_ready(t + 0.3) > 0.01, t
+    assert [round(t * 10) for t in decision_times_s()] == [20, 65, 110]   # the 0.5 s default
+    assert [round(t * 10) for t in decision_times_s(4.0)] == [55, 135, 215]
 
 
 def test_temporal_holds_are_measured_as_planned(kinematics):

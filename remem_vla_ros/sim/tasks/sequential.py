@@ -21,6 +21,17 @@ from remem_vla_ros.sim.world import Button, World
 
 BUTTON_XY = {'red': (0.50, 0.16), 'green': (0.50, 0.0), 'yellow': (0.50, -0.16)}
 ORDERS = tuple(','.join(p) for p in itertools.permutations(BUTTON_XY))
+FIRST_READY_S = 1.5     # from the start pose to READY
+TO_BUTTON_S = 1.0       # READY to above a button
+BACK_S = 1.0            # above the button back to READY
+
+
+def decision_times_s(pause_s: float = PAUSE_S) -> tuple[float, ...]:
+    """When the expert leaves READY for each press, in seconds from the start: the three
+    decision points, each after a rest of ``pause_s`` (at 10 Hz and 0.5 s: ticks 20, 65, 110).
+    Perturbations shift the joints, never the plan's clock."""
+    cycle = sum(w.seconds for w in press((0.0, 0.0), seconds=TO_BUTTON_S)) + BACK_S + pause_s
+    return tuple(FIRST_READY_S + pause_s + d * cycle for d in range(len(BUTTON_XY)))
 
 
 class Sequential(Task):
@@ -50,9 +61,9 @@ class Sequential(Task):
     def plan(self, info, decisions):
         # The arm pauses at READY before each decision, so the decision frames are still ones.
         pause = info['pause_s']
-        moves = [*ready(seconds=1.5), *wait(READY, False, pause)]
+        moves = [*ready(seconds=FIRST_READY_S), *wait(READY, False, pause)]
         for name in decisions['presses']:
-            moves += [*press(BUTTON_XY[name], seconds=1.0), *ready(seconds=1.0),
+            moves += [*press(BUTTON_XY[name], seconds=TO_BUTTON_S), *ready(seconds=BACK_S),
                       *wait(READY, False, pause)]
         return moves + wait(READY, False, 1.0)
 
