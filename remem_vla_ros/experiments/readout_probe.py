@@ -15,10 +15,13 @@ millimetres of the move name the slot without any memory.) With the block order 
 lookup: the cue is the one label, the episodes take turns over it, and the slot follows from
 it. Sequential: at any tick up to the third decision (the expert leaves READY at ticks 20,
 65 and 110 with the default 0.5 s rests), ``next_button``, the button of the decision at or
-after the tick, which the instruction names given how many presses are done; after the first
-decision also ``previous_button``, the one of the decision before, which at the next decision
-only memory holds (the buttons look the same after a press). The press count is the same in
-every episode at one tick: it is what the probes at the three decision ticks differ in.
+after the tick, and after the first decision also ``previous_button``, the one of the
+decision before. The instruction names the whole order, so a stage that sees it can name
+both; what memory must add is how many presses are done, and that is the same in every
+episode at one tick (the probes at the three decision ticks differ in it). So the telling
+numbers here are the signal shares: a stage that has combined the count with the order holds
+more of its variance between ``next_button``'s classes than ``previous_button``'s, and the
+chunk's joint 0 (by ``next_button``) says whether the head turns to the button to press.
 
 This feeds a checkpoint perturbed expert episodes, teacher-forced (the policy's chunks are not
 executed; its memory advances on the expert's frames and state, as in training), an equal

@@ -207,10 +207,10 @@ def test_the_sequential_probe_follows_the_rests_and_refuses_a_tick_past_the_last
 
 def test_the_sequential_probe_reads_the_press_under_way(tmp_path, capsys):
     """Tick 24 with no rests (pause_s=0: decisions at ticks 15, 55, 95) is most of the way to
-    the first button: the frame and the state show where the arm goes, so every stage that
-    sees them names previous_button, and so does the frame memory, fed the ticks since the
-    arm left READY. The chunk memory is not written before tick 30: the same in every
-    episode, at chance."""
+    the first button, previous_button: the frame and the state show where the arm goes, and
+    the instruction names it first, so every stage that sees them names it, the frame memory
+    too. The chunk memory is not written before tick 30: the same in every episode, at
+    chance."""
     checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
     assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'sequential',
                  '--decision-tick', '24', '--per-answer', '3', '--task-option', 'pause_s=0',
