@@ -18,10 +18,12 @@ it. Sequential: at any tick up to the third decision (the expert leaves READY at
 after the tick, and after the first decision also ``previous_button``, the one of the
 decision before. The instruction names the whole order, so a stage that sees it can name
 both; what memory must add is how many presses are done, and that is the same in every
-episode at one tick (the probes at the three decision ticks differ in it). So the telling
-numbers here are the signal shares: a stage that has combined the count with the order holds
-more of its variance between ``next_button``'s classes than ``previous_button``'s, and the
-chunk's joint 0 (by ``next_button``) says whether the head turns to the button to press.
+episode at one tick (the probes at the three decision ticks differ in it). So the accuracies
+say little here; the telling number is the chunk's joint 0 by ``next_button``: whether the
+head turns to the button to press, and whether by the episode or by the noise. (The signal
+shares of the two labels are not: a checkpoint that wins 93 % had its condition louder in
+``previous_button`` than ``next_button`` at the second decision; BENCHMARKS.md,
+thirty-seventh attempt.)
 
 This feeds a checkpoint perturbed expert episodes, teacher-forced (the policy's chunks are not
 executed; its memory advances on the expert's frames and state, as in training), an equal
