@@ -141,15 +141,17 @@ def _ddim_steps_valid(args: argparse.Namespace, command: str,
     return True
 
 
-def add_control_options(parser, where: str = '') -> None:
+def add_control_options(parser, where: str = '', ddim_where: str | None = None) -> None:
     """--execute-ticks and --ddim-steps: policy_node's execute_ticks and ddim_steps, for the
-    commands that run a checkpoint in closed loop. ``where``: what they apply to, if not all."""
+    commands that run a checkpoint in closed loop. ``where``: what they apply to, if not all;
+    ``ddim_where``: what --ddim-steps applies to, if not that."""
     parser.add_argument('--execute-ticks', type=int, metavar='N',
                         help=f'{where}ticks each chunk is followed before the next replaces it '
                         '(policy_node\'s execute_ticks; default: its default)')
+    ddim_where = where if ddim_where is None else ddim_where
     parser.add_argument('--ddim-steps', type=int, metavar='N',
-                        help=f'{where}DDIM steps per action chunk (policy_node\'s ddim_steps; '
-                        'default: the checkpoint\'s)')
+                        help=f'{ddim_where}DDIM steps per action chunk (policy_node\'s '
+                        'ddim_steps; default: the checkpoint\'s)')
 
 
 def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = True):
@@ -1023,7 +1025,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help='read-out probe: also N closed-loop episodes (default 0)')
     probe.add_argument('--closed-loop-seed', type=int, default=100_000, metavar='S',
                        help='their first seed (100000, the evaluation\'s)')
-    add_control_options(probe, '--closed-loop: ')
+    add_control_options(probe, '--closed-loop: ', ddim_where='--decision-tick: the '
+                        'teacher-forced chunk (chunk_end_joint0) and --closed-loop: ')
     probe.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
                        help='a task option every probe episode is played with, repeatable, '
                             'e.g. cue_s=10 (visual: the light on through the decision); not the '

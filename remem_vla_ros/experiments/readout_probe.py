@@ -374,7 +374,9 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     """Per label and stage, the held-out accuracy of naming the label at ``tick``; with
     ``closed_loop`` > 0, the same stages in that many closed-loop episodes (seeds from
     ``closed_loop_seed``; ``execute_ticks`` and ``ddim_steps`` as ``remem-vla eval`` takes them,
-    0 DDIM steps: the checkpoint's) against the teacher-forced ones.
+    0 DDIM steps: the checkpoint's) against the teacher-forced ones. The teacher-forced chunk
+    (``chunk_end_joint0``) is sampled with ``ddim_steps`` too: 5 steps and the checkpoint's 20
+    can disagree on when the arm leaves READY (BENCHMARKS.md, thirty-seventh attempt).
 
     :param task: one of ``PROBED``; ``per_answer`` episodes of each answer.
     :param options: task options every episode is played with, teacher-forced and closed
@@ -440,11 +442,12 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     accuracy = per_stage(held_out_accuracy, 3)
     share = per_stage(signal_share, 4)
     contrast = per_stage(signal_contrast, 4)
-    # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds.
+    # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds, with
+    # the DDIM steps the closed loop samples with.
     ends = np.array([[float(policy.decode_chunk(
         trace['condition'][i:i + 1], states[i:i + 1, tick],
-        torch.Generator().manual_seed(d))[0, -1, 0]) for d in range(NOISE_DRAWS)]
-        for i in range(len(episodes))])
+        torch.Generator().manual_seed(d), steps=runner.ddim_steps)[0, -1, 0])
+        for d in range(NOISE_DRAWS)] for i in range(len(episodes))])
     target = probed.labels[-1]
     report = {'checkpoint': str(checkpoint), 'task': task, 'options': task_options,
               'tick': tick,
@@ -460,7 +463,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
               # Per label, the episodes its accuracy is over (fewer: a balanced subset).
               'episodes_scored': {label: len(kept) for label, kept in scored.items()},
               'chunk_end_joint0': {
-                  'noise_draws': NOISE_DRAWS,
+                  'noise_draws': NOISE_DRAWS, 'ddim_steps': runner.ddim_steps,
                   'noise_share_of_variance': round(noise_share(ends), 3),
                   'by': target,
                   'mean_per_value': {value: round(float(ends[labels[target] == k].mean()), 3)

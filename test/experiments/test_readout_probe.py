@@ -250,6 +250,28 @@ def test_at_the_first_tick_the_visual_frame_names_cue_and_left_block_but_not_the
         assert accuracy['slot'][stage] < 0.34, stage
 
 
+def test_the_teacher_forced_chunk_is_sampled_with_the_closed_loops_ddim_steps(tmp_path,
+                                                                             monkeypatch):
+    """5 DDIM steps and a checkpoint's 20 disagreed on when the arm leaves READY: the chunk
+    the probe reports must be sampled as the closed loop it is compared with samples."""
+    from remem_vla_ros.model.policy import ReMemVLA
+    steps_seen = []
+    decode = ReMemVLA.decode_chunk
+
+    def spy(self, condition, state, generator=None, steps=None):
+        steps_seen.append(steps)
+        return decode(self, condition, state, generator, steps)
+    monkeypatch.setattr(ReMemVLA, 'decode_chunk', spy)
+    checkpoint = str(tiny_checkpoint(tmp_path / 'ckpt'))
+    given = readout_probe(checkpoint, tick=0, per_answer=2, task='visual', progress=False,
+                          ddim_steps=1)
+    assert given['chunk_end_joint0']['ddim_steps'] == 1 and set(steps_seen) == {1}
+    steps_seen.clear()
+    default = readout_probe(checkpoint, tick=0, per_answer=2, task='visual', progress=False)
+    own = default['chunk_end_joint0']['ddim_steps']
+    assert own > 1 and set(steps_seen) == {own}      # the tiny checkpoint's: 2
+
+
 def test_a_balanced_subset_keeps_the_first_episodes_of_every_class():
     labels = np.array([0, 1, 1, 2, 0, 1, 2, 2, 2])
     assert list(balanced_subset(labels)) == [0, 1, 2, 3, 4, 6]
