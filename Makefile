@@ -59,7 +59,8 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 # weights as the thirty-fifth attempt's), three variants side by side, about 2 hours on 2 CPU
 # cores. BENCHMARKS.md's rows are from this command, run on /work/exp/s43/backbone-text (those
 # weights). `make ablation-sequential-pause SEQUENTIAL_PAUSE_S=2` runs the 2 s rests (shorter
-# than a chunk interval, so leaving READY needs no timing); each rest has its own runs/ folder.
+# than a chunk interval, so leaving READY needs no timing; "thirty-seventh attempt", from this
+# target: dual 90 %, frame 0 %, chunk 33 %); each rest has its own runs/ folder.
 SEQUENTIAL_PAUSE_S ?= 4
 ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
 	--task-option sequential:pause_s=$(SEQUENTIAL_PAUSE_S) \
