@@ -61,10 +61,12 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 # weights). `make ablation-sequential-pause SEQUENTIAL_PAUSE_S=2` runs the 2 s rests (shorter
 # than a chunk interval, so leaving READY needs no timing; "thirty-seventh attempt", from this
 # target: dual 90 %, frame 0 %, chunk 33 %); each rest has its own runs/ folder.
+# SEQUENTIAL_PAUSE_VARIANTS picks the rows; variants already in that folder are not retrained.
 SEQUENTIAL_PAUSE_S ?= 4
+SEQUENTIAL_PAUSE_VARIANTS ?= dual frame chunk
 ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
 	--task-option sequential:pause_s=$(SEQUENTIAL_PAUSE_S) \
-	--variants dual frame chunk --jobs 3 $(ABLATION_ONE_TASK) --backbone-steps 0 \
+	--variants $(SEQUENTIAL_PAUSE_VARIANTS) --jobs 3 $(ABLATION_ONE_TASK) --backbone-steps 0 \
 	--train-option model.backbone.pretrained=checkpoints/tiny-memory-sequential \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
