@@ -83,15 +83,18 @@ $(STAMP): setup.py
 	$(PY) -m pip install --quiet --disable-pip-version-check --use-pep517 -e '.[ros-pypi,test]'
 	touch $@
 
-# The closed-loop memory demo through the real ROS graph, with the three committed checkpoints:
+# The closed-loop memory demo through the real ROS graph, with the four committed checkpoints:
 # spatial memory (tiny-memory-dual), visual memory (tiny-memory-visual, trained with the block
-# order fixed; its RECIPE.md) and sequential memory (tiny-memory-sequential).
+# order fixed; its RECIPE.md), sequential memory (tiny-memory-sequential) and sequential with
+# 2 s rests, where it takes both memory levels (tiny-memory-sequential-pause2).
 demo: $(STAMP)
 	$(VENV)/bin/remem-vla demo --out demo/spatial
 	$(VENV)/bin/remem-vla demo --checkpoint checkpoints/tiny-memory-visual --tasks visual \
 		--task-option visual:order=red,green,yellow --out demo/visual
 	$(VENV)/bin/remem-vla demo --checkpoint checkpoints/tiny-memory-sequential \
 		--tasks sequential --out demo/sequential
+	$(VENV)/bin/remem-vla demo --checkpoint checkpoints/tiny-memory-sequential-pause2 \
+		--tasks sequential --task-option sequential:pause_s=2 --out demo/sequential-pause2
 
 # The mock arm alone, driven by a scripted trajectory stream.
 arm-demo: $(STAMP)

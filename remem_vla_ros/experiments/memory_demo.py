@@ -3,8 +3,9 @@
 """``make demo`` / ``remem-vla demo``: the closed loop through the real ROS graph, a few episodes
 per memory task, with a small committed checkpoint (checkpoints/, see its RECIPE.md). Its
 defaults are tiny-memory-dual's: three episodes of the spatial task, the one it was trained on;
-``make demo`` then runs tiny-memory-visual on the visual task with its fixed block order, and
-tiny-memory-sequential on the sequential task.
+``make demo`` then runs tiny-memory-visual on the visual task with its fixed block order,
+tiny-memory-sequential on the sequential task and tiny-memory-sequential-pause2 on it with 2 s
+rests.
 
 mock_arm_node, sim_scene_node and policy_node run as processes for the whole demo; each task's
 episode resets them through their services and lets policy_node drive in real time. It prints

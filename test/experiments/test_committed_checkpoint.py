@@ -100,3 +100,23 @@ def test_the_committed_sequential_checkpoint_presses_the_buttons_in_the_instruct
                       checkpoint=str(SEQUENTIAL_CHECKPOINT), progress=False, execute_ticks=15,
                       ddim_steps=5)
     assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
+
+
+SEQUENTIAL_PAUSE2_CHECKPOINT = ROOT / 'checkpoints' / 'tiny-memory-sequential-pause2'
+
+
+def test_the_committed_sequential_checkpoint_counts_presses_across_2_s_rests():
+    """The same three seeds with a 2 s rest at READY before each press, longer than the frame
+    level's memory and shorter than a chunk interval: each is won (its RECIPE.md: 54 of 60;
+    the frame level alone 0 of 60, the chunk level alone 20 of 60)."""
+    from remem_vla_ros.sim.evaluation import evaluate
+    from remem_vla_ros.sim.tasks import make_episode
+    assert (SEQUENTIAL_PAUSE2_CHECKPOINT / 'RECIPE.md').is_file(), 'it must say how it was made'
+    options = {'pause_s': 2.0}
+    assert [make_episode('sequential', seed, **options).info['order']
+            for seed in range(100_009, 100_012)] == ['green,yellow,red', 'yellow,green,red',
+                                                      'red,yellow,green']
+    result = evaluate('sequential', 3, 'checkpoint', seed=100_009, options=options,
+                      checkpoint=str(SEQUENTIAL_PAUSE2_CHECKPOINT), progress=False,
+                      execute_ticks=15, ddim_steps=5)
+    assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
