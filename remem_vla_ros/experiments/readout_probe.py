@@ -75,7 +75,8 @@ NOISE_DRAWS = 4       # DDIM noise seeds per episode for the chunk at the decisi
 
 @dataclass(frozen=True)
 class ProbedTask:
-    """A task the probe reads: its labels (three values each) and how to pick its episodes.
+    """A task the probe reads: its labels (three values each) and how to pick its episodes;
+    one subclass per task.
 
     ``labels[0]`` is the answer memory carries; the last label is what the decision's chunk
     goes to (the same one for spatial), the one ``chunk_end_joint0`` is averaged by. A label
@@ -84,78 +85,20 @@ class ProbedTask:
     labels: tuple[str, ...]
     values: tuple[tuple[str, ...], ...]      # per label, its values (the read-out's classes)
     balanced: tuple[str, ...]                # the task options ``episode`` sets
-    order_fixed: bool = False                # visual: every episode's block order is one
-    presses_done: int = 0                    # sequential: before the tick probed
 
     def with_options(self, options: dict[str, Any], tick: int = 0) -> ProbedTask:
-        """The task as its episodes are played with ``options`` and probed at ``tick``:
-        visual with its block order fixed reads the cue only (the left block never changes,
-        the slot follows from the cue), and its episodes take turns over the cue alone.
-        Sequential reads the button of the decision at or after ``tick``, and the one before
-        it (none up to the first decision).
-
-        :raises ValueError: sequential past its third decision (nothing is left to decide).
-        """
-        if self.task == 'visual' and 'order' in options:
-            return replace(self, labels=('cue',), values=(tuple(COLORS),), balanced=('cue',),
-                           order_fixed=True)
-        if self.task == 'sequential':
-            from remem_vla_ros.sim.evaluation import POLICY_HZ
-            from remem_vla_ros.sim.tasks.sequential import decision_times_s
-            decisions = [round(t * POLICY_HZ)
-                         for t in decision_times_s(float(options.get('pause_s', PAUSE_S)))]
-            done = sum(d < tick for d in decisions)
-            if done == len(decisions):
-                raise ValueError(f'sequential\'s last decision is at tick {decisions[-1]} '
-                                 f'(decisions at {", ".join(map(str, decisions))}): nothing '
-                                 f'is left to decide at tick {tick}')
-            labels = ('previous_button', 'next_button') if done else ('next_button',)
-            return replace(self, labels=labels, values=(tuple(COLORS),) * len(labels),
-                           presses_done=done)
+        """The task as its episodes are played with ``options`` and probed at ``tick``."""
         return self
 
     def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
         """The ``index``-th probe episode: its seed and the task options it is forced to, in
         turns over the values of the first and last label (so each of their classes is as
         frequent; a label between them is scored on a balanced subset)."""
-        k = index % 3
-        if self.task == 'spatial':
-            return seed + index, {'start_pad': PADS[k]}
-        if self.order_fixed:
-            return seed + index, {'cue': tuple(COLORS)[k]}
-        if self.task == 'sequential':
-            # The next button takes turns; of the two others, the one pressed before it turns
-            # with the round and the answer, so it is as balanced (any number of rounds).
-            rounds, done = index // 3, self.presses_done
-            following = tuple(COLORS)[k]
-            others = [c for c in COLORS if c != following]
-            before = others.pop((rounds + k) % 2)
-            order = [*others[:max(0, done - 1)], *([before] if done else []), following,
-                     *others[max(0, done - 1):], *([] if done else [before])]
-            return seed + index, {'order': ','.join(order)}
-        # visual: the cue takes turns, and the cue's slot turns with the round, so both
-        # labels are balanced; of the two orders that put the cue there, the round picks one.
-        cue, rounds = tuple(COLORS)[k], index // 3
-        slot = (rounds + k) % 3
-        others = [c for c in COLORS if c != cue]
-        if (rounds // 3) % 2:
-            others.reverse()
-        order = others[:slot] + [cue] + others[slot:]
-        return seed + index, {'cue': cue, 'order': ','.join(order)}
+        raise NotImplementedError
 
     def label_values(self, info: dict[str, Any]) -> dict[str, str]:
         """The episode's value of every label."""
-        if self.task == 'spatial':
-            return {'start_pad': info['start_pad']}
-        if self.order_fixed:
-            return {'cue': info['cue']}
-        order = info['order'].split(',')
-        if self.task == 'sequential':
-            done = self.presses_done
-            return {'next_button': order[done], **({'previous_button': order[done - 1]}
-                                                    if done else {})}
-        return {'cue': info['cue'], 'left_block': order[0],
-                'slot': SLOTS[order.index(info['cue'])]}
+        raise NotImplementedError
 
     def classes(self, infos: list[dict[str, Any]]) -> dict[str, np.ndarray]:
         """Per label, the episodes' class indices (N,)."""
@@ -164,14 +107,105 @@ class ProbedTask:
                 for label, choices in zip(self.labels, self.values)}
 
 
-PROBED = {
-    'spatial': ProbedTask('spatial', ('start_pad',), (PADS,), ('start_pad',)),   # tick 135
+@dataclass(frozen=True)
+class SpatialProbe(ProbedTask):
+    """The start pad, which the block is put back on."""
+
+    def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
+        return seed + index, {'start_pad': PADS[index % 3]}
+
+    def label_values(self, info: dict[str, Any]) -> dict[str, str]:
+        return {'start_pad': info['start_pad']}
+
+
+@dataclass(frozen=True)
+class VisualProbe(ProbedTask):
+    """The cue, the left block's colour and the slot of the cue's block, with the block order
+    drawn per episode."""
+
+    def with_options(self, options: dict[str, Any], tick: int = 0) -> ProbedTask:
+        """With its block order fixed it reads the cue only (the left block never changes,
+        the slot follows from the cue), and its episodes take turns over the cue alone."""
+        if 'order' in options:
+            return VisualFixedOrderProbe('visual', ('cue',), (tuple(COLORS),), ('cue',))
+        return self
+
+    def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
+        # The cue takes turns, and the cue's slot turns with the round, so both labels are
+        # balanced; of the two orders that put the cue there, the round picks one.
+        k, rounds = index % 3, index // 3
+        cue, slot = tuple(COLORS)[k], (rounds + k) % 3
+        others = [c for c in COLORS if c != cue]
+        if (rounds // 3) % 2:
+            others.reverse()
+        order = others[:slot] + [cue] + others[slot:]
+        return seed + index, {'cue': cue, 'order': ','.join(order)}
+
+    def label_values(self, info: dict[str, Any]) -> dict[str, str]:
+        order = info['order'].split(',')
+        return {'cue': info['cue'], 'left_block': order[0],
+                'slot': SLOTS[order.index(info['cue'])]}
+
+
+@dataclass(frozen=True)
+class VisualFixedOrderProbe(ProbedTask):
+    """Visual with every episode's block order the same: the cue alone names the slot."""
+
+    def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
+        return seed + index, {'cue': tuple(COLORS)[index % 3]}
+
+    def label_values(self, info: dict[str, Any]) -> dict[str, str]:
+        return {'cue': info['cue']}
+
+
+@dataclass(frozen=True)
+class SequentialProbe(ProbedTask):
+    """The button of the decision at or after the tick probed, and the one before it (none up
+    to the first decision). The instruction names the whole order, so both are functions of
+    it; memory must say how far along the order the episode is."""
+    presses_done: int = 0                    # before the tick probed
+
+    def with_options(self, options: dict[str, Any], tick: int = 0) -> ProbedTask:
+        """:raises ValueError: a tick past the third decision (nothing is left to decide)."""
+        from remem_vla_ros.sim.evaluation import POLICY_HZ
+        from remem_vla_ros.sim.tasks.sequential import decision_times_s
+        decisions = [round(t * POLICY_HZ)
+                     for t in decision_times_s(float(options.get('pause_s', PAUSE_S)))]
+        done = sum(d < tick for d in decisions)
+        if done == len(decisions):
+            raise ValueError(f'sequential\'s last decision is at tick {decisions[-1]} '
+                             f'(decisions at {", ".join(map(str, decisions))}): nothing '
+                             f'is left to decide at tick {tick}')
+        labels = ('previous_button', 'next_button') if done else ('next_button',)
+        return replace(self, labels=labels, values=(tuple(COLORS),) * len(labels),
+                       presses_done=done)
+
+    def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
+        # The next button takes turns; of the two others, the one pressed before it turns
+        # with the round and the answer, so it is as balanced (any number of rounds).
+        k, rounds, done = index % 3, index // 3, self.presses_done
+        following = tuple(COLORS)[k]
+        others = [c for c in COLORS if c != following]
+        before = others.pop((rounds + k) % 2)
+        order = [*others[:max(0, done - 1)], *([before] if done else []), following,
+                 *others[max(0, done - 1):], *([] if done else [before])]
+        return seed + index, {'order': ','.join(order)}
+
+    def label_values(self, info: dict[str, Any]) -> dict[str, str]:
+        order, done = info['order'].split(','), self.presses_done
+        return {'next_button': order[done], **({'previous_button': order[done - 1]}
+                                                if done else {})}
+
+
+PROBED: dict[str, ProbedTask] = {
+    'spatial': SpatialProbe('spatial', ('start_pad',), (PADS,), ('start_pad',)),   # tick 135
     # The left block's colour: with the cue it names the slot (the two others follow from it
     # and the order's remaining colour), and only the frame shows it.
-    'visual': ProbedTask('visual', ('cue', 'left_block', 'slot'),
-                         (tuple(COLORS), tuple(COLORS), SLOTS), ('cue', 'order')),  # 47
-    # Labelled by the tick probed: ProbedTask.with_options.
-    'sequential': ProbedTask('sequential', ('next_button',), (tuple(COLORS),), ('order',)),
+    'visual': VisualProbe('visual', ('cue', 'left_block', 'slot'),
+                          (tuple(COLORS), tuple(COLORS), SLOTS), ('cue', 'order')),  # 47
+    # Labelled by the tick probed: SequentialProbe.with_options.
+    'sequential': SequentialProbe('sequential', ('next_button',), (tuple(COLORS),),
+                                  ('order',)),
 }
 
 
@@ -382,7 +416,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     :param options: task options every episode is played with, teacher-forced and closed
         loop (visual ``{'cue_s': 10.0}``: the light on through the decision), other than the
         ones the probe balances its labels with (visual ``order`` fixes the block order:
-        ``ProbedTask.with_options``)."""
+        ``VisualProbe.with_options``)."""
     import torch
     from tqdm import tqdm
 
