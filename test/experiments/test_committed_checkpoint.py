@@ -109,7 +109,7 @@ def test_the_committed_sequential_checkpoint_counts_presses_across_2_s_rests():
     """The same three seeds with a 2 s rest at READY before each press, longer than the frame
     level's memory and shorter than a chunk interval: each is won (its RECIPE.md: 54 of 60;
     the frame level alone 0 of 60, the chunk level alone 20 of 60, and either alone loses all
-    three of these, pressing one button twice or more)."""
+    three of these, five of the six by pressing one button again)."""
     from remem_vla_ros.sim.evaluation import evaluate
     from remem_vla_ros.sim.tasks import make_episode
     assert (SEQUENTIAL_PAUSE2_CHECKPOINT / 'RECIPE.md').is_file(), 'it must say how it was made'
