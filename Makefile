@@ -61,7 +61,9 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 # weights). `make ablation-sequential-pause SEQUENTIAL_PAUSE_S=2` runs the 2 s rests (shorter
 # than a chunk interval, so leaving READY needs no timing; "thirty-seventh attempt", from this
 # target: dual 90 %, frame 0 %, chunk 33 %); each rest has its own runs/ folder.
-# SEQUENTIAL_PAUSE_VARIANTS picks the rows; variants already in that folder are not retrained.
+# SEQUENTIAL_PAUSE_VARIANTS picks the rows; variants already in that folder are not retrained
+# ("thirty-eighth attempt": "dual frame chunk none dual-b0.3 dual-b0.9" added none 0 %, b = 0.3
+# 97 %, b = 0.9 77 %).
 SEQUENTIAL_PAUSE_S ?= 4
 SEQUENTIAL_PAUSE_VARIANTS ?= dual frame chunk
 ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
