@@ -83,6 +83,22 @@ def test_the_committed_visual_checkpoint_touches_the_cued_block_after_the_light_
 
 
 SEQUENTIAL_CHECKPOINT = ROOT / 'checkpoints' / 'tiny-memory-sequential'
+SEQUENTIAL_PAUSE2_CHECKPOINT = ROOT / 'checkpoints' / 'tiny-memory-sequential-pause2'
+
+
+def _wins_three_sequential_episodes(checkpoint: Path, options: dict) -> None:
+    """Closed-loop fast-mode episodes from seed 100009, one per first button (green, yellow,
+    red), played with ``options``: the checkpoint must win all three."""
+    from remem_vla_ros.sim.evaluation import evaluate
+    from remem_vla_ros.sim.tasks import make_episode
+    assert (checkpoint / 'RECIPE.md').is_file(), 'it must say how it was made'
+    assert [make_episode('sequential', seed, **options).info['order']
+            for seed in range(100_009, 100_012)] == ['green,yellow,red', 'yellow,green,red',
+                                                      'red,yellow,green']
+    result = evaluate('sequential', 3, 'checkpoint', seed=100_009, options=options,
+                      checkpoint=str(checkpoint), progress=False, execute_ticks=15,
+                      ddim_steps=5)
+    assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
 
 
 def test_the_committed_sequential_checkpoint_presses_the_buttons_in_the_instructed_order():
@@ -90,19 +106,7 @@ def test_the_committed_sequential_checkpoint_presses_the_buttons_in_the_instruct
     100009-100011): each is won, so memory told the policy which presses were done at READY,
     where the frame looks the same before every press (its RECIPE.md: 47 of 60; with no
     recurrent queries 0 of 60)."""
-    from remem_vla_ros.sim.evaluation import evaluate
-    from remem_vla_ros.sim.tasks import make_episode
-    assert (SEQUENTIAL_CHECKPOINT / 'RECIPE.md').is_file(), 'it must say how it was made'
-    assert [make_episode('sequential', seed).info['order']
-            for seed in range(100_009, 100_012)] == ['green,yellow,red', 'yellow,green,red',
-                                                      'red,yellow,green']
-    result = evaluate('sequential', 3, 'checkpoint', seed=100_009,
-                      checkpoint=str(SEQUENTIAL_CHECKPOINT), progress=False, execute_ticks=15,
-                      ddim_steps=5)
-    assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
-
-
-SEQUENTIAL_PAUSE2_CHECKPOINT = ROOT / 'checkpoints' / 'tiny-memory-sequential-pause2'
+    _wins_three_sequential_episodes(SEQUENTIAL_CHECKPOINT, {})
 
 
 def test_the_committed_sequential_checkpoint_counts_presses_across_2_s_rests():
@@ -110,14 +114,4 @@ def test_the_committed_sequential_checkpoint_counts_presses_across_2_s_rests():
     level's memory and shorter than a chunk interval: each is won (its RECIPE.md: 54 of 60;
     the frame level alone 0 of 60, the chunk level alone 20 of 60, and either alone loses all
     three of these, five of the six by pressing one button again)."""
-    from remem_vla_ros.sim.evaluation import evaluate
-    from remem_vla_ros.sim.tasks import make_episode
-    assert (SEQUENTIAL_PAUSE2_CHECKPOINT / 'RECIPE.md').is_file(), 'it must say how it was made'
-    options = {'pause_s': 2.0}
-    assert [make_episode('sequential', seed, **options).info['order']
-            for seed in range(100_009, 100_012)] == ['green,yellow,red', 'yellow,green,red',
-                                                      'red,yellow,green']
-    result = evaluate('sequential', 3, 'checkpoint', seed=100_009, options=options,
-                      checkpoint=str(SEQUENTIAL_PAUSE2_CHECKPOINT), progress=False,
-                      execute_ticks=15, ddim_steps=5)
-    assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
+    _wins_three_sequential_episodes(SEQUENTIAL_PAUSE2_CHECKPOINT, {'pause_s': 2.0})
