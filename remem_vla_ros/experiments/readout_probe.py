@@ -81,7 +81,6 @@ class ProbedTask:
     ``labels[0]`` is the answer memory carries; the last label is what the decision's chunk
     goes to (the same one for spatial), the one ``chunk_end_joint0`` is averaged by. A label
     between them is one the decision also needs (visual: what the frame shows)."""
-    task: str
     labels: tuple[str, ...]
     values: tuple[tuple[str, ...], ...]      # per label, its values (the read-out's classes)
     balanced: tuple[str, ...]                # the task options ``episode`` sets
@@ -127,7 +126,7 @@ class VisualProbe(ProbedTask):
         """With its block order fixed it reads the cue only (the left block never changes,
         the slot follows from the cue), and its episodes take turns over the cue alone."""
         if 'order' in options:
-            return VisualFixedOrderProbe('visual', ('cue',), (tuple(COLORS),), ('cue',))
+            return VisualFixedOrderProbe(('cue',), (tuple(COLORS),), ('cue',))
         return self
 
     def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
@@ -198,14 +197,13 @@ class SequentialProbe(ProbedTask):
 
 
 PROBED: dict[str, ProbedTask] = {
-    'spatial': SpatialProbe('spatial', ('start_pad',), (PADS,), ('start_pad',)),   # tick 135
+    'spatial': SpatialProbe(('start_pad',), (PADS,), ('start_pad',)),   # tick 135
     # The left block's colour: with the cue it names the slot (the two others follow from it
     # and the order's remaining colour), and only the frame shows it.
-    'visual': VisualProbe('visual', ('cue', 'left_block', 'slot'),
-                          (tuple(COLORS), tuple(COLORS), SLOTS), ('cue', 'order')),  # 47
+    'visual': VisualProbe(('cue', 'left_block', 'slot'), (tuple(COLORS), tuple(COLORS), SLOTS),
+                          ('cue', 'order')),                                          # 47
     # Labelled by the tick probed: SequentialProbe.with_options.
-    'sequential': SequentialProbe('sequential', ('next_button',), (tuple(COLORS),),
-                                  ('order',)),
+    'sequential': SequentialProbe(('next_button',), (tuple(COLORS),), ('order',)),
 }
 
 
