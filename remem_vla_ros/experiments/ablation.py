@@ -266,14 +266,18 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
     return result
 
 
+def _heading(task: str, task_options: dict[str, dict[str, Any]] | None) -> str:
+    """A task with the options it was played with: 'visual cue_s=10'."""
+    options = (task_options or {}).get(task)
+    return ' '.join([task, *(f'{k}={v}' for k, v in (options or {}).items())])
+
+
 def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str,
           task_options: dict[str, dict[str, Any]] | None = None) -> str:
     """Markdown: success % (95 % interval) per variant and task, and the average; a task
     played with options is headed by them (visual cue_s=10)."""
-    def heading(task: str) -> str:
-        options = (task_options or {}).get(task)
-        return ' '.join([task, *(f'{k}={v}' for k, v in (options or {}).items())])
-    lines = [f'| variant ({mode}) | ' + ' | '.join(map(heading, tasks)) + ' | average |',
+    headings = [_heading(task, task_options) for task in tasks]
+    lines = [f'| variant ({mode}) | ' + ' | '.join(headings) + ' | average |',
              '|---|' + '---|' * (len(tasks) + 1)]
     chance: dict[str, float] = {}
     for variant, per_task in results.items():
@@ -297,28 +301,39 @@ def table(results: dict[str, dict[str, dict]], tasks: list[str], mode: str,
     return '\n'.join(lines)
 
 
-def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path) -> None:
+def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path,
+         task_options: dict[str, dict[str, Any]] | None = None) -> None:
+    """One panel per task, a horizontal bar per variant with its 95 % interval and its
+    success written at its end, chance dotted. Variants are rows, not legend entries, so
+    that nine of them stay readable (a legend covered the bars)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(2 + 1.6 * len(tasks), 3.5))
-    width = 0.8 / max(len(results), 1)
-    for i, (variant, per_task) in enumerate(results.items()):
-        rates = [per_task[t]['success_rate'] if t in per_task else np.nan for t in tasks]
-        err = [[r - per_task[t]['ci95'][0], per_task[t]['ci95'][1] - r] if t in per_task
-               else [0, 0] for t, r in zip(tasks, rates)]
-        ax.bar(np.arange(len(tasks)) + i * width, rates, width, yerr=np.array(err).T,
-               capsize=2, label=variant)
-    for j, t in enumerate(tasks):
-        chance = next((p[t]['chance'] for p in results.values() if t in p), None)
+    variants = list(results)
+    rows = np.arange(len(variants))
+    fig, axes = plt.subplots(1, len(tasks), sharey=True, squeeze=False,
+                             figsize=(1.6 + 2.6 * len(tasks), 0.9 + 0.32 * len(variants)))
+    for ax, task in zip(axes[0], tasks):
+        for row, variant in zip(rows, variants):
+            r = results[variant].get(task)
+            if r is None:
+                ax.text(0.01, row, 'not run', va='center', fontsize=7, color='0.5')
+                continue
+            rate, (low, high) = r['success_rate'], r['ci95']
+            ax.barh(row, rate, 0.7, xerr=[[rate - low], [high - rate]], capsize=2,
+                    color=f'C{row % 10}')
+            ax.text(high + 0.02, row, f'{100 * rate:.0f} %', va='center', fontsize=7)
+        chance = next((p[task]['chance'] for p in results.values() if task in p), None)
         if chance is not None:
-            ax.hlines(chance, j - 0.1, j + 0.9, colors='k', linestyles='dotted')
-    ax.set_xticks(np.arange(len(tasks)) + 0.4 - width / 2, tasks)
-    ax.set_ylim(0, 1)
-    ax.set_ylabel('success (dotted: chance)')
-    ax.legend(fontsize=7, ncol=3)
+            ax.axvline(chance, color='k', linestyle='dotted', linewidth=1)
+        ax.set_xlim(0, 1.15)
+        ax.set_xticks([0, 0.25, 0.5, 0.75, 1])
+        ax.set_xlabel('success (dotted: chance)')
+        ax.set_title(_heading(task, task_options), fontsize=9)
+    axes[0][0].set_yticks(rows, variants, fontsize=8)
+    axes[0][0].invert_yaxis()              # the first variant on top, as in the table
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -451,7 +466,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     if results['ros']:
         text += '\n\n' + table(results['ros'], tasks, 'ros', task_options)
     (out / 'table.md').write_text(text + '\n')
-    plot(results['fast'], tasks, out / 'ablation.png')
+    plot(results['fast'], tasks, out / 'ablation.png', task_options)
     return summary
 
 
