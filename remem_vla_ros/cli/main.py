@@ -351,7 +351,8 @@ def _eval(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(result, indent=2) + '\n')
         plot_outcomes(result, Path(args.json).with_suffix('.png'))
     print(json.dumps({k: result[k] for k in ('task', 'policy', 'mode', 'episodes',
-                                             'success_rate', 'ci95', 'chance', 'by_answer')}))
+                                             'success_rate', 'ci95', 'chance', 'by_answer',
+                                             'by_progress')}))
     return 0
 
 

@@ -18,6 +18,7 @@ TAIL_S), unless ``max_duration_s`` says otherwise.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -30,7 +31,8 @@ from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
 from remem_vla_ros.sim.perturbation import Perturbations
 from remem_vla_ros.sim.scene import Scene
-from remem_vla_ros.sim.tasks import Expert, answer_label, expert_command, make_episode
+from remem_vla_ros.sim.tasks import (
+    Expert, answer_label, expert_command, make_episode, progress_label)
 from remem_vla_ros.sim.timeline import Timeline
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
@@ -371,10 +373,19 @@ def by_answer(task: str, outcomes: list[Outcome]) -> dict[str, dict[str, int]] |
     return groups if len(groups) < len(outcomes) else None
 
 
+def by_progress(task: str, outcomes: list[Outcome]) -> dict[str, int] | None:
+    """Episodes per label of how far they got (the task's ``progress``; sequential: '3 right',
+    '2 right, then stopped', ...), most frequent first; None for a task without labels."""
+    labels = [progress_label(task, o.state) for o in outcomes]
+    if not labels or any(label is None for label in labels):
+        return None
+    return dict(Counter(labels).most_common())
+
+
 def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dict[str, Any]:
     """success_rate, its 95 % Wilson interval, the chance level (the mean over the episodes'
-    instances), successes per answer (``by_answer``), and every episode's outcome and failure
-    cause."""
+    instances), successes per answer (``by_answer``), episodes per label of how far they got
+    (``by_progress``), and every episode's outcome and failure cause."""
     wins = sum(o.success for o in outcomes)
     low, high = wilson_interval(wins, len(outcomes))
     return {'task': task, 'policy': policy, 'mode': mode, 'episodes': len(outcomes),
@@ -383,6 +394,7 @@ def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dic
             'chance': round(float(np.mean([o.state['chance'] for o in outcomes])), 4)
             if outcomes else None,
             'by_answer': by_answer(task, outcomes),
+            'by_progress': by_progress(task, outcomes),
             'outcomes': [{'seed': o.seed, 'success': o.success, 'cause': o.cause,
                           'duration_s': round(o.duration_s, 2),
                           **({} if o.policy_chunks is None else

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from remem_vla_ros.cli.main import main
-from remem_vla_ros.sim.evaluation import by_answer, evaluate, Outcome, wilson_interval
+from remem_vla_ros.sim.evaluation import (
+    by_answer, by_progress, evaluate, Outcome, wilson_interval)
 from remem_vla_ros.sim.tasks import answer_label, make_episode, run_expert, TASKS
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics
 from tiny_checkpoint import tiny_checkpoint
@@ -235,6 +236,38 @@ def test_successes_are_counted_per_answer_memory_must_give():
         == f'presses={order}'
     assert by_answer('spatial', [_outcome('spatial', 0, True, start_pad=pad)
                                  for pad in ('left', 'middle', 'right')]) is None
+
+
+def _sequential_end(seed, pressed, order='red,green,yellow'):
+    info = make_episode('sequential', seed, order=order).info
+    return Outcome(seed, pressed == order.split(','), '', 1.0,
+                   {'info': info, 'press_log': pressed})
+
+
+def test_sequential_episodes_are_counted_by_how_far_they_got():
+    ends = [['red', 'green', 'yellow'], ['red', 'green', 'yellow'], [], ['red', 'green'],
+            ['red', 'red', 'green'], ['green'], ['red', 'green', 'yellow', 'red']]
+    outcomes = [_sequential_end(seed, pressed) for seed, pressed in enumerate(ends)]
+    assert by_progress('sequential', outcomes) == {
+        '3 right': 2, 'pressed nothing': 1, '2 right, then stopped': 1,
+        '1 right, then a wrong press': 1, '0 right, then a wrong press': 1,
+        '3 right, then pressed again': 1}
+    # A task without labels says nothing, rather than one label for every episode.
+    assert by_progress('spatial', [_outcome('spatial', 0, True)]) is None
+
+
+def test_eval_prints_and_writes_how_far_sequential_episodes_got(tmp_path, capsys):
+    assert main(['eval', '--policy', 'memoryless-oracle', '--task', 'sequential', '--episodes',
+                 '3', '--json', str(tmp_path / 'r.json'), '--no-progress']) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    written = json.loads((tmp_path / 'r.json').read_text())
+    assert printed['by_progress'] == written['by_progress']
+    assert sum(written['by_progress'].values()) == 3
+    # The oracle guesses three presses: a win is '3 right', a loss one wrong press at least.
+    wins = sum(o['success'] for o in written['outcomes'])
+    assert written['by_progress'].get('3 right', 0) == wins
+    assert all(label == '3 right' or label.endswith('then a wrong press')
+               for label in written['by_progress'])
 
 
 def test_eval_prints_and_writes_successes_per_answer(tmp_path, capsys):

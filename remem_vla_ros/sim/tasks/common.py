@@ -142,6 +142,13 @@ class Task:
     def chance(self, info: dict[str, Any]) -> float:
         raise NotImplementedError
 
+    def progress(self, state: dict[str, Any]) -> str | None:
+        """How far an episode got, as a short label that repeats across episodes (sequential:
+        '2 right, then stopped'), from its final scene state; None for a task without one.
+        Evaluations count episodes per label: where the failures stop, which one overall
+        rate hides and each episode's cause says too specifically to count."""
+        return None
+
     def read_options(self, given: dict[str, Any], rng: np.random.Generator) -> dict[str, Any]:
         known = {o.name for o in self.options}
         unknown = sorted(set(given) - known)

@@ -74,5 +74,18 @@ class Sequential(Task):
             return f'pressed {",".join(pressed) or "nothing"} instead of {",".join(order)}'
         return ''
 
+    def progress(self, state):
+        pressed, order = state['press_log'], state['info']['order'].split(',')
+        # right: how many presses, from the first, follow the order
+        right = next((i for i, (got, wanted) in enumerate(zip(pressed, order)) if got != wanted),
+                     min(len(pressed), len(order)))
+        if pressed == order:
+            return f'{right} right'
+        if right == len(order):             # all in order, then a press too many
+            return f'{right} right, then pressed again'
+        if len(pressed) == right:
+            return f'{right} right, then stopped' if right else 'pressed nothing'
+        return f'{right} right, then a wrong press'
+
     def chance(self, info):
         return (1 / len(BUTTON_XY)) ** len(BUTTON_XY)
