@@ -31,8 +31,7 @@ from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.sim.mock_arm import MockArm, MockArmConfig
 from remem_vla_ros.sim.perturbation import Perturbations
 from remem_vla_ros.sim.scene import Scene
-from remem_vla_ros.sim.tasks import (
-    Expert, answer_label, expert_command, make_episode, progress_label)
+from remem_vla_ros.sim.tasks import Expert, answer_label, expert_command, make_episode
 from remem_vla_ros.sim.timeline import Timeline
 from remem_vla_ros.sim.trajectory_controller import TrajectoryCommand, TrajectoryPoint
 from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
@@ -373,10 +372,11 @@ def by_answer(task: str, outcomes: list[Outcome]) -> dict[str, dict[str, int]] |
     return groups if len(groups) < len(outcomes) else None
 
 
-def by_progress(task: str, outcomes: list[Outcome]) -> dict[str, int] | None:
-    """Episodes per label of how far they got (the task's ``progress``; sequential: '3 right',
-    '2 right, then stopped', ...), most frequent first; None for a task without labels."""
-    labels = [progress_label(task, o.state) for o in outcomes]
+def by_progress(outcomes: list[Outcome]) -> dict[str, int] | None:
+    """Episodes per label of how far they got (the final scene state's ``progress``, from the
+    task; sequential: '3 right', '2 right, then stopped', ...), most frequent first; None for
+    a task without labels."""
+    labels = [o.state.get('progress') for o in outcomes]
     if not labels or any(label is None for label in labels):
         return None
     return dict(Counter(labels).most_common())
@@ -394,7 +394,7 @@ def summarize(task: str, policy: str, mode: str, outcomes: list[Outcome]) -> dic
             'chance': round(float(np.mean([o.state['chance'] for o in outcomes])), 4)
             if outcomes else None,
             'by_answer': by_answer(task, outcomes),
-            'by_progress': by_progress(task, outcomes),
+            'by_progress': by_progress(outcomes),
             'outcomes': [{'seed': o.seed, 'success': o.success, 'cause': o.cause,
                           'duration_s': round(o.duration_s, 2),
                           **({} if o.policy_chunks is None else

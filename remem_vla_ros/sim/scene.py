@@ -58,7 +58,8 @@ class Scene:
         cause = e.failure()
         return {'task': e.task, 'seed': e.seed, 'episode_number': self.episode_number,
                 'instruction': e.instruction,
-                'success': not cause, 'cause': cause, 'chance': e.chance(),
+                'success': not cause, 'cause': cause, 'progress': e.progress(),
+                'chance': e.chance(),
                 'time_s': round(world.time, 3), 'gripper_closed': world.gripper_closed,
                 'tip': [round(float(v), 4) for v in world.tip],
                 'blocks': {b.name: [round(float(v), 4) for v in b.xy] + [b.held]

@@ -239,21 +239,38 @@ def test_successes_are_counted_per_answer_memory_must_give():
 
 
 def _sequential_end(seed, pressed, order='red,green,yellow'):
-    info = make_episode('sequential', seed, order=order).info
+    episode = make_episode('sequential', seed, order=order)
+    episode.world.press_log = list(pressed)
     return Outcome(seed, pressed == order.split(','), '', 1.0,
-                   {'info': info, 'press_log': pressed})
+                   {'info': episode.info, 'progress': episode.progress()})
 
 
 def test_sequential_episodes_are_counted_by_how_far_they_got():
     ends = [['red', 'green', 'yellow'], ['red', 'green', 'yellow'], [], ['red', 'green'],
             ['red', 'red', 'green'], ['green'], ['red', 'green', 'yellow', 'red']]
     outcomes = [_sequential_end(seed, pressed) for seed, pressed in enumerate(ends)]
-    assert by_progress('sequential', outcomes) == {
+    assert by_progress(outcomes) == {
         '3 right': 2, 'pressed nothing': 1, '2 right, then stopped': 1,
         '1 right, then a wrong press': 1, '0 right, then a wrong press': 1,
         '3 right, then pressed again': 1}
     # A task without labels says nothing, rather than one label for every episode.
-    assert by_progress('spatial', [_outcome('spatial', 0, True)]) is None
+    assert by_progress([_outcome('temporal', 0, True)]) is None
+
+
+@pytest.mark.parametrize('task, policy, labels', [
+    ('spatial', 'expert', {'back on its pad'}),
+    ('spatial', 'memoryless-oracle', {'back on its pad', 'on another pad'}),
+    ('visual', 'memoryless-oracle', {"the cue's block touched first",
+                                      'another colour touched first'}),
+])
+def test_spatial_and_visual_episodes_are_labelled_by_their_end(task, policy, labels):
+    """The expert puts the block back; the memoryless oracle does every step but guesses the
+    answer, so a loss is a wrong pad or colour, never a step left undone."""
+    result = evaluate(task, 6, policy, seed=0, progress=False)
+    counts = result['by_progress']
+    assert set(counts) <= labels and sum(counts.values()) == 6
+    assert counts.get('back on its pad', counts.get("the cue's block touched first", 0)) \
+        == sum(o['success'] for o in result['outcomes'])
 
 
 def test_eval_prints_and_writes_how_far_sequential_episodes_got(tmp_path, capsys):

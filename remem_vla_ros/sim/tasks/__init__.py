@@ -34,8 +34,7 @@ REGISTRY: dict[str, Task] = {t.name: t for t in (
 TASKS = tuple(REGISTRY)
 
 __all__ = ['Episode', 'Expert', 'HOME', 'READY', 'REGISTRY', 'TASKS', 'Waypoint',
-           'answer_label', 'expert_command', 'make_episode', 'progress_label', 'run_expert',
-           'task_options_help']
+           'answer_label', 'expert_command', 'make_episode', 'run_expert', 'task_options_help']
 
 
 def make_episode(task: str, seed: int, memoryless: bool = False, **options: Any) -> Episode:
@@ -67,12 +66,6 @@ def answer_label(task: str, info: dict[str, Any]) -> str:
     truth = REGISTRY[task].truth(info)
     return ' '.join(f'{key}={",".join(map(str, value)) if isinstance(value, list) else value}'
                     for key, value in sorted(truth.items()))
-
-
-def progress_label(task: str, state: dict[str, Any]) -> str | None:
-    """How far an episode got, from its final scene state (``Task.progress``; sequential:
-    ``2 right, then stopped``); None for a task without such labels."""
-    return REGISTRY[task].progress(state)
 
 
 def task_options_help() -> str:

@@ -91,6 +91,10 @@ class Episode:
     def success(self) -> bool:
         return not self.failure()
 
+    def progress(self) -> str | None:
+        """How far it has got, as a label for counting (``Task.progress``)."""
+        return self.spec.progress(self)
+
     def chance(self) -> float:
         """The best a memoryless policy can score on this instance."""
         return self.spec.chance(self.info)
@@ -142,11 +146,11 @@ class Task:
     def chance(self, info: dict[str, Any]) -> float:
         raise NotImplementedError
 
-    def progress(self, state: dict[str, Any]) -> str | None:
-        """How far an episode got, as a short label that repeats across episodes (sequential:
-        '2 right, then stopped'), from its final scene state; None for a task without one.
-        Evaluations count episodes per label: where the failures stop, which one overall
-        rate hides and each episode's cause says too specifically to count."""
+    def progress(self, episode: Episode) -> str | None:
+        """How far the episode has got, as a short label that repeats across episodes
+        (sequential: '2 right, then stopped'); None for a task without labels. Evaluations
+        count episodes per label: where the failures stop, which one overall rate hides and
+        each episode's cause says too specifically to count."""
         return None
 
     def read_options(self, given: dict[str, Any], rng: np.random.Generator) -> dict[str, Any]:

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from remem_vla_ros.sim.tasks.common import COLORS, Option, READY, Task, ready, wait
 from remem_vla_ros.sim.tasks.spatial import (
-    PAD_XY, add_spatial, spatial_failure, spatial_observe, spatial_plan)
-from remem_vla_ros.sim.tasks.visual import ORDERS, add_visual, visual_failure, visual_touch
+    PAD_XY, add_spatial, spatial_end, spatial_failure, spatial_observe, spatial_plan)
+from remem_vla_ros.sim.tasks.visual import (
+    ORDERS, add_visual, visual_end, visual_failure, visual_touch)
 from remem_vla_ros.sim.world import World
 
 TAIL_S = 1.0        # the evaluation runs this long after the expert's last waypoint
@@ -61,6 +62,9 @@ class LongHorizon(Task):
     def failure(self, episode):
         causes = [c for c in (spatial_failure(episode), visual_failure(episode)) if c]
         return '; '.join(causes)
+
+    def progress(self, episode):
+        return f'{spatial_end(episode)[0]}; {visual_end(episode)[0]}'
 
     def chance(self, info):
         return 1 / len(PAD_XY) / len(COLORS)

@@ -74,8 +74,8 @@ class Sequential(Task):
             return f'pressed {",".join(pressed) or "nothing"} instead of {",".join(order)}'
         return ''
 
-    def progress(self, state):
-        pressed, order = state['press_log'], state['info']['order'].split(',')
+    def progress(self, episode):
+        pressed, order = episode.world.press_log, episode.info['order'].split(',')
         # right: how many presses, from the first, follow the order
         right = next((i for i, (got, wanted) in enumerate(zip(pressed, order)) if got != wanted),
                      min(len(pressed), len(order)))

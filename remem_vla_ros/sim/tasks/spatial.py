@@ -68,22 +68,29 @@ def _approach_s(tip, target, usual_start, seconds: float = 1.5) -> float:
     return float(np.clip(seconds * here / max(usual, 1e-6), 0.3, seconds))
 
 
-def spatial_failure(episode: Episode) -> str:
+def spatial_end(episode: Episode) -> tuple[str, str]:
+    """How far the episode got (a label that repeats across episodes, for counting) and what
+    is wrong at its end ('' on success), from one walk through the task's steps."""
     world, info = episode.world, episode.info
     if not info.get('visited_centre'):
-        return 'block never placed at the centre'
+        return 'never placed at the centre', 'block never placed at the centre'
     if world.button('button').presses < 1:
-        return 'button not pressed'
+        return 'button not pressed', 'button not pressed'
     block = world.block('block')
     start = next(p for p in world.pads if p.name == info['start_pad'])
-    if not world.on_pad(block, start):
-        # Where it went tells a wrong memory (another pad) from a lost grasp (no pad).
-        other = next((p.name for p in world.pads if world.on_pad(block, p)), None)
-        where = f'on the {other} pad' if other else \
-            f'at ({block.xy[0]:.2f}, {block.xy[1]:.2f}), on no pad' + (', held' if block.held
-                                                                      else '')
-        return f'block not back on the {info["start_pad"]} pad: {where}'
-    return ''
+    if world.on_pad(block, start):
+        return 'back on its pad', ''
+    # Where it went tells a wrong memory (another pad) from a lost grasp (no pad).
+    other = next((p.name for p in world.pads if world.on_pad(block, p)), None)
+    where = f'on the {other} pad' if other else \
+        f'at ({block.xy[0]:.2f}, {block.xy[1]:.2f}), on no pad' + (', held' if block.held
+                                                                  else '')
+    return ('on another pad' if other else 'on no pad',
+            f'block not back on the {info["start_pad"]} pad: {where}')
+
+
+def spatial_failure(episode: Episode) -> str:
+    return spatial_end(episode)[1]
 
 
 class Spatial(Task):
@@ -113,6 +120,9 @@ class Spatial(Task):
 
     def failure(self, episode):
         return spatial_failure(episode)
+
+    def progress(self, episode):
+        return spatial_end(episode)[0]
 
     def chance(self, info):
         return 1 / len(PAD_XY)

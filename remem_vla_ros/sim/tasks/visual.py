@@ -38,14 +38,19 @@ def visual_touch(order: str, color: str):
     return touch(SLOT_XY[order.split(',').index(color)])
 
 
-def visual_failure(episode) -> str:
+def visual_end(episode) -> tuple[str, str]:
+    """How far the episode got (a label for counting) and what is wrong ('' on success)."""
     touched = [name for name in episode.world.touch_log if name in COLORS]
     cue = episode.info['cue']
     if not touched:
-        return 'no coloured block touched'
+        return 'no coloured block touched', 'no coloured block touched'
     if touched[0] != cue:
-        return f'touched {touched[0]} first, the cue was {cue}'
-    return ''
+        return 'another colour touched first', f'touched {touched[0]} first, the cue was {cue}'
+    return "the cue's block touched first", ''
+
+
+def visual_failure(episode) -> str:
+    return visual_end(episode)[1]
 
 
 class Visual(Task):
@@ -77,6 +82,9 @@ class Visual(Task):
 
     def failure(self, episode):
         return visual_failure(episode)
+
+    def progress(self, episode):
+        return visual_end(episode)[0]
 
     def chance(self, info):
         return 1 / len(COLORS)
