@@ -273,6 +273,18 @@ def test_spatial_and_visual_episodes_are_labelled_by_their_end(task, policy, lab
         == sum(o['success'] for o in result['outcomes'])
 
 
+def test_an_episode_nothing_was_done_in_is_labelled_by_its_first_step_left_undone():
+    spatial = make_episode('spatial', 0)
+    assert spatial.progress() == 'never placed at the centre'
+    spatial.info['visited_centre'] = True
+    assert spatial.progress() == 'button not pressed'
+    assert make_episode('visual', 0).progress() == 'no coloured block touched'
+    assert make_episode('long_horizon', 0).progress() == \
+        'never placed at the centre; no coloured block touched'
+    assert make_episode('sequential', 0).progress() == 'pressed nothing'
+    assert make_episode('temporal', 0).progress() is None
+
+
 def test_eval_prints_and_writes_how_far_sequential_episodes_got(tmp_path, capsys):
     assert main(['eval', '--policy', 'memoryless-oracle', '--task', 'sequential', '--episodes',
                  '3', '--json', str(tmp_path / 'r.json'), '--no-progress']) == 0
