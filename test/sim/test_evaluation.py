@@ -253,24 +253,53 @@ def test_sequential_episodes_are_counted_by_how_far_they_got():
         '3 right': 2, 'pressed nothing': 1, '2 right, then stopped': 1,
         '1 right, then a wrong press': 1, '0 right, then a wrong press': 1,
         '3 right, then pressed again': 1}
-    # A task without labels says nothing, rather than one label for every episode.
+    # Outcomes without labels (a task that gives none) say nothing, not one label for all.
     assert by_progress([_outcome('temporal', 0, True)]) is None
 
 
-@pytest.mark.parametrize('task, policy, labels', [
-    ('spatial', 'expert', {'back on its pad'}),
-    ('spatial', 'memoryless-oracle', {'back on its pad', 'on another pad'}),
-    ('visual', 'memoryless-oracle', {"the cue's block touched first",
-                                      'another colour touched first'}),
+def _temporal_end(presses, holds, held_now=False):
+    episode = make_episode('temporal', 0, hold_s=3)
+    button = episode.world.button('button')
+    button.presses, button.holds, button.pressed = presses, list(holds), held_now
+    return episode.progress()
+
+
+def test_temporal_episodes_are_labelled_by_how_the_hold_ended():
+    assert _temporal_end(0, []) == 'never pressed'
+    assert _temporal_end(1, [3.2]) == 'held for the instructed time'
+    assert _temporal_end(1, [2.5]) == 'released early'
+    assert _temporal_end(1, [3.5]) == 'released late'
+    assert _temporal_end(1, [], held_now=True) == 'still held at the end'
+    assert _temporal_end(2, [1.0], held_now=True) == 'pressed more than once'
+
+
+@pytest.mark.parametrize('pushes, crossings, label', [
+    (2, 2, 'pushed the instructed times'), (3, 3, 'pushed the instructed times'),
+    (3, 2, '1 push short'), (3, 0, '3 pushes short'), (2, 3, '1 push too many'),
+    (2, 5, '3 pushes too many')])
+def test_episodic_episodes_are_labelled_by_how_far_off_the_count_is(pushes, crossings, label):
+    episode = make_episode('episodic', 0, pushes=pushes)
+    episode.info['crossings'] = crossings
+    assert episode.progress() == label
+
+
+@pytest.mark.parametrize('task, policy, win, losses', [
+    ('spatial', 'expert', 'back on its pad', set()),
+    ('spatial', 'memoryless-oracle', 'back on its pad', {'on another pad'}),
+    ('visual', 'memoryless-oracle', "the cue's block touched first",
+     {'another colour touched first'}),
+    ('temporal', 'expert', 'held for the instructed time', set()),
+    ('temporal', 'memoryless-oracle', 'held for the instructed time',
+     {'released early', 'released late'}),
+    ('episodic', 'expert', 'pushed the instructed times', set()),
 ])
-def test_spatial_and_visual_episodes_are_labelled_by_their_end(task, policy, labels):
-    """The expert puts the block back; the memoryless oracle does every step but guesses the
-    answer, so a loss is a wrong pad or colour, never a step left undone."""
+def test_episodes_are_labelled_by_their_end(task, policy, win, losses):
+    """The expert does the task; the memoryless oracle does every step but guesses the answer
+    (a pad, a colour, when to release), so a loss is a wrong answer, never a step left undone."""
     result = evaluate(task, 6, policy, seed=0, progress=False)
     counts = result['by_progress']
-    assert set(counts) <= labels and sum(counts.values()) == 6
-    assert counts.get('back on its pad', counts.get("the cue's block touched first", 0)) \
-        == sum(o['success'] for o in result['outcomes'])
+    assert set(counts) <= {win, *losses} and sum(counts.values()) == 6
+    assert counts.get(win, 0) == sum(o['success'] for o in result['outcomes'])
 
 
 def test_an_episode_nothing_was_done_in_is_labelled_by_its_first_step_left_undone():
@@ -282,7 +311,8 @@ def test_an_episode_nothing_was_done_in_is_labelled_by_its_first_step_left_undon
     assert make_episode('long_horizon', 0).progress() == \
         'never placed at the centre; no coloured block touched'
     assert make_episode('sequential', 0).progress() == 'pressed nothing'
-    assert make_episode('temporal', 0).progress() is None
+    assert make_episode('temporal', 0).progress() == 'never pressed'
+    assert make_episode('episodic', 0, pushes=2).progress() == '2 pushes short'
 
 
 def test_eval_prints_and_writes_how_far_sequential_episodes_got(tmp_path, capsys):

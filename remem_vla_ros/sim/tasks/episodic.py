@@ -94,6 +94,14 @@ class Episodic(Task):
             return f'pushed across {crossings} times instead of {target}'
         return ''
 
+    def progress(self, episode):
+        # Short or over by how many, not the counts themselves: the same label for 2 and 3.
+        off = episode.info['crossings'] - episode.info['pushes']
+        if off == 0:
+            return 'pushed the instructed times'
+        pushes = 'push' if abs(off) == 1 else 'pushes'
+        return f'{-off} {pushes} short' if off < 0 else f'{off} {pushes} too many'
+
     def chance(self, info):
         n = info['pushes']
         return best_stopping(n // 2)[1]

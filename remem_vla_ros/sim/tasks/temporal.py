@@ -78,5 +78,18 @@ class Temporal(Task):
             return f'held {held:.2f} s instead of {target:g} s'
         return ''
 
+    def progress(self, episode):
+        button = episode.world.button('button')
+        if button.presses == 0:
+            return 'never pressed'
+        if button.presses > 1:
+            return 'pressed more than once'
+        if button.pressed:
+            return 'still held at the end'
+        error = button.holds[0] - episode.info['hold_s']
+        if abs(error) <= TOLERANCE_S:
+            return 'held for the instructed time'
+        return 'released early' if error < 0 else 'released late'
+
     def chance(self, info):
         return best_hazard(info['hold_s'])[1]
