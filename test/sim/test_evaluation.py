@@ -71,7 +71,7 @@ def test_a_checkpoint_runs_closed_loop(tmp_path):
     from remem_vla_ros.sim.evaluation import run_episode
     outcome = run_episode('spatial', 0, 'checkpoint', runner=PolicyRunner(path),
                           max_duration_s=2.0)
-    assert outcome.success is False and outcome.cause == 'block never placed at the centre'
+    assert outcome.success is False and outcome.cause == 'block never picked up'
 
 
 def test_each_episode_draws_its_own_noise_and_a_seed_replays_exactly(tmp_path):
@@ -304,15 +304,29 @@ def test_episodes_are_labelled_by_their_end(task, policy, win, losses):
 
 def test_an_episode_nothing_was_done_in_is_labelled_by_its_first_step_left_undone():
     spatial = make_episode('spatial', 0)
-    assert spatial.progress() == 'never placed at the centre'
+    assert spatial.progress() == 'never picked up'
+    assert spatial.failure() == 'block never picked up'
+    spatial.info['picked_up'] = True
+    assert spatial.progress() == 'picked up, never placed at the centre'
+    assert spatial.failure() == 'block never placed at the centre'
     spatial.info['visited_centre'] = True
     assert spatial.progress() == 'button not pressed'
     assert make_episode('visual', 0).progress() == 'no coloured block touched'
     assert make_episode('long_horizon', 0).progress() == \
-        'never placed at the centre; no coloured block touched'
+        'never picked up; no coloured block touched'
     assert make_episode('sequential', 0).progress() == 'pressed nothing'
     assert make_episode('temporal', 0).progress() == 'never pressed'
     assert make_episode('episodic', 0, pushes=2).progress() == '2 pushes short'
+
+
+@pytest.mark.parametrize('seconds, label', [
+    (2.0, 'never picked up'), (4.0, 'picked up, never placed at the centre')])
+def test_a_spatial_episode_cut_short_tells_a_missed_grasp_from_a_block_not_yet_placed(
+        seconds, label):
+    """The expert's chunks reach the block after 2 s and carry it for about 2 s more."""
+    from remem_vla_ros.sim.evaluation import run_episode
+    outcome = run_episode('spatial', 0, 'expert-chunks', max_duration_s=seconds)
+    assert outcome.state['progress'] == label and not outcome.success
 
 
 def test_eval_prints_and_writes_how_far_sequential_episodes_got(tmp_path, capsys):

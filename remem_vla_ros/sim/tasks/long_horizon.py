@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from remem_vla_ros.sim.tasks.common import COLORS, Option, READY, Task, ready, wait
 from remem_vla_ros.sim.tasks.spatial import (
-    PAD_XY, add_spatial, spatial_end, spatial_failure, spatial_observe, spatial_plan)
+    PAD_XY, SPATIAL_STEPS, add_spatial, spatial_end, spatial_failure, spatial_observe, spatial_plan)
 from remem_vla_ros.sim.tasks.visual import (
     ORDERS, add_visual, visual_end, visual_failure, visual_touch)
 from remem_vla_ros.sim.world import World
@@ -36,7 +36,7 @@ class LongHorizon(Task):
         add_visual(world, options['cue'], options['order'], options['cue_s'])
         instruction = ('remember the colour of the light, put the block back where it was, '
                        'then touch the block of that colour')
-        return world, instruction, {**options, 'visited_centre': False}
+        return world, instruction, {**options, **SPATIAL_STEPS}
 
     def truth(self, info):
         return {'return_pad': info['start_pad'], 'color': info['cue']}

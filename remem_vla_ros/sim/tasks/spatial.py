@@ -20,6 +20,8 @@ PAD_XY = {'left': (0.55, 0.2), 'middle': (0.55, 0.0), 'right': (0.55, -0.2)}
 CENTRE_XY = (0.38, 0.0)
 BUTTON_XY = (0.38, 0.22)
 BLOCK_COLOR = (40, 90, 220)
+# The steps spatial_observe marks done in the episode's info, none at the start.
+SPATIAL_STEPS = {'picked_up': False, 'visited_centre': False}
 
 
 def add_spatial(world: World, start: str) -> None:
@@ -36,6 +38,8 @@ def spatial_plan(start: str, return_pad: str) -> list[Waypoint]:
 
 def spatial_observe(episode: Episode) -> None:
     block = episode.world.block('block')
+    if block.held:
+        episode.info['picked_up'] = True
     if not block.held and np.linalg.norm(block.xy - np.array(CENTRE_XY)) < 0.03:
         episode.info['visited_centre'] = True
 
@@ -73,7 +77,10 @@ def spatial_end(episode: Episode) -> tuple[str, str]:
     is wrong at its end ('' on success), from one walk through the task's steps."""
     world, info = episode.world, episode.info
     if not info.get('visited_centre'):
-        return 'never placed at the centre', 'block never placed at the centre'
+        # Never picked up (the grasp missed) or dropped on the way: different skills.
+        if not info.get('picked_up'):
+            return 'never picked up', 'block never picked up'
+        return 'picked up, never placed at the centre', 'block never placed at the centre'
     if world.button('button').presses < 1:
         return 'button not pressed', 'button not pressed'
     block = world.block('block')
@@ -101,7 +108,7 @@ class Spatial(Task):
     def build(self, rng, options):
         world = World()
         add_spatial(world, options['start_pad'])
-        return world, 'put the block back where it was', {**options, 'visited_centre': False}
+        return world, 'put the block back where it was', {**options, **SPATIAL_STEPS}
 
     def truth(self, info):
         return {'return_pad': info['start_pad']}
