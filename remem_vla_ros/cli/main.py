@@ -154,6 +154,31 @@ def add_control_options(parser, where: str = '', ddim_where: str | None = None) 
                         'ddim_steps; default: the checkpoint\'s)')
 
 
+def add_torch_threads(parser) -> None:
+    """--torch-threads: torch's intra-op threads in this process, for the commands that run a
+    checkpoint here."""
+    parser.add_argument('--torch-threads', type=int, default=1, metavar='N',
+                        help='torch intra-op threads in this process (default 1, as '
+                        'policy_node\'s torch_threads: on 2 cores the tiny model ticked slower '
+                        'with 2 than with 1 even alone, and beside other jobs an evaluation '
+                        'with 2 ran about 14 times slower; BENCHMARKS.md, twelfth and '
+                        'forty-first attempts)')
+
+
+def _use_torch_threads(args: argparse.Namespace) -> bool:
+    """Apply --torch-threads where the command has it; False (reported) if it is below 1."""
+    threads = getattr(args, 'torch_threads', None)
+    if threads is None:
+        return True
+    if threads < 1:
+        print(f'remem-vla {args.command}: --torch-threads must be >= 1, got {threads}',
+              file=sys.stderr)
+        return False
+    import torch
+    torch.set_num_threads(threads)
+    return True
+
+
 def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = True):
     """The --perturb-* flags as a Perturbation; None without them; False (reported) if they are
     invalid or the recording cannot perturb (``can_perturb``)."""
@@ -789,6 +814,7 @@ def build_parser() -> argparse.ArgumentParser:
                        f'the seed; default {DEFAULT_MAX_DELAY_S:g})')
     add_control_options(group, 'the checkpoint driving: ')
     demos.add_argument('--no-progress', action='store_true', help='no progress bar')
+    add_torch_threads(demos)
     demos.set_defaults(func=_gen_demos)
 
     evaluate = sub.add_parser(
@@ -816,6 +842,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument('--max-duration', type=float, metavar='S',
                           help='seconds per checkpoint episode (default: the demo\'s length)')
     add_control_options(evaluate)
+    add_torch_threads(evaluate)
     evaluate.add_argument('--command-latency', type=float, metavar='S',
                           help='fast mode: each tick\'s commands reach the arm S s after its '
                           'observation, as policy_node\'s do after its forward pass in real '
@@ -1035,6 +1062,7 @@ def build_parser() -> argparse.ArgumentParser:
                             'order=red,green,yellow fixes the block order: the cue is then the '
                             'one label (as checkpoints/tiny-memory-visual was trained)')
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')
+    add_torch_threads(probe)
     probe.set_defaults(func=_probe)
 
     from remem_vla_ros.experiments.open_loop import HIT_RADIUS_M, ROWS
@@ -1072,6 +1100,7 @@ def build_parser() -> argparse.ArgumentParser:
     loop.add_argument('--json', metavar='FILE', help='write the full report (per episode) '
                       'here and a plot of the error per tick beside it (.png)')
     loop.add_argument('--no-progress', action='store_true', help='no progress bar')
+    add_torch_threads(loop)
     loop.set_defaults(func=_open_loop)
 
     inspect = sub.add_parser(
@@ -1087,6 +1116,7 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument('--max-duration', type=float, metavar='S',
                          help='seconds of episode (default: the demo\'s length)')
     add_control_options(inspect)
+    add_torch_threads(inspect)
     inspect.add_argument('--out', default='inspect', help='output directory (inspect)')
     inspect.set_defaults(func=_inspect)
 
@@ -1108,6 +1138,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] in PASSTHROUGH:
         return PASSTHROUGH[argv[0]](argparse.Namespace(args=argv[1:]))
     args = build_parser().parse_args(argv)
+    if not _use_torch_threads(args):
+        return 2
     return args.func(args)
 
 
