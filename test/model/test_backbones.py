@@ -127,8 +127,12 @@ def test_qwen_loads_a_local_pretrained_directory(tmp_path):
 
 def test_the_tiny_backbones_weight_fields_are_what_its_features_depend_on():
     """What the ablation compares before it reuses a pretrained backbone: the fields left out
-    leave the seeded weights and the features as they are, and each one kept changes them."""
+    leave the seeded weights and the features as they are, and each one kept changes them, or
+    (max_instruction_bytes) what its pretraining trains them with."""
     import dataclasses
+
+    from remem_vla_ros.training.backbone_pretraining import _Objective
+    from remem_vla_ros.training.pretrain_config import PretrainConfig
     c = small_config('tiny', image_size=64)
     batch = fake_batch(c)
 
@@ -149,7 +153,18 @@ def test_the_tiny_backbones_weight_fields_are_what_its_features_depend_on():
         assert same(function(dataclasses.replace(base, **{name: value})), reference), name
     for name, value in (('width', 2 * base.width), ('layers', base.layers + 1),
                         ('vision_layers', base.vision_layers + 1), ('heads', 2 * base.heads),
-                        ('patch_size', base.patch_size // 2), ('seed', base.seed + 1),
-                        ('max_instruction_bytes', base.max_instruction_bytes + 8)):
+                        ('patch_size', base.patch_size // 2), ('seed', base.seed + 1)):
         assert name in base.weight_fields()
         assert not same(function(dataclasses.replace(base, **{name: value})), reference), name
+    # The instruction is left-padded to max_instruction_bytes and the padding masked, with
+    # positions counted over the valid tokens: the seeded weights and features do not depend on
+    # it (but for float rounding over a longer row, which some CPUs show and some do not). The
+    # pretraining's text decoder reads that many bytes, so a pretrained backbone's weights do.
+    longer = dataclasses.replace(base, max_instruction_bytes=base.max_instruction_bytes + 8)
+    (weights, features), (weights_0, features_0) = function(longer), reference
+    assert 'max_instruction_bytes' in base.weight_fields()
+    assert all(torch.equal(weights[k], weights_0[k]) for k in weights_0)
+    torch.testing.assert_close(features, features_0, rtol=0, atol=1e-5)
+    decoders = [_Objective(base.width, len(c.camera_names), PretrainConfig(), config
+                           .max_instruction_bytes).text.weight.shape for config in (base, longer)]
+    assert decoders[0] != decoders[1]
