@@ -64,7 +64,8 @@ ABLATION_SEQUENTIAL_ARGS ?= --tasks sequential --variants dual none frame chunk 
 # SEQUENTIAL_PAUSE_VARIANTS picks the rows; variants already in that folder are not retrained
 # ("thirty-eighth attempt": "dual frame chunk none dual-b0.3 dual-b0.9" added none 0 %, b = 0.3
 # 97 %, b = 0.9 77 %; "thirty-ninth": "... dual-b0.7 dual-ema-anchor dual-no-pop" added b = 0.7
-# 75 %, ema_anchor 45 %, POP off 93 %).
+# 75 %, ema_anchor 45 %, POP off 93 %; "forty-first": "dual-b0 dual-b1" added b = 0 0 %, b = 1
+# 73 %, from nothing on a fresh machine, 2 h 13 min).
 SEQUENTIAL_PAUSE_S ?= 4
 SEQUENTIAL_PAUSE_VARIANTS ?= dual frame chunk
 ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
