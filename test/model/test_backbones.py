@@ -165,6 +165,7 @@ def test_the_tiny_backbones_weight_fields_are_what_its_features_depend_on():
     assert 'max_instruction_bytes' in base.weight_fields()
     assert all(torch.equal(weights[k], weights_0[k]) for k in weights_0)
     torch.testing.assert_close(features, features_0, rtol=0, atol=1e-5)
-    decoders = [_Objective(base.width, len(c.camera_names), PretrainConfig(), config
-                           .max_instruction_bytes).text.weight.shape for config in (base, longer)]
-    assert decoders[0] != decoders[1]
+    views = len(c.camera_names)
+    decoders = [_Objective(base.width, views, PretrainConfig(), config.max_instruction_bytes)
+                for config in (base, longer)]
+    assert decoders[0].text.weight.shape != decoders[1].text.weight.shape
