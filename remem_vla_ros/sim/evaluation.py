@@ -12,8 +12,9 @@ current frame allows: chance), ``expert-chunks`` (the expert's plan as the actio
 records, through PolicyController as a checkpoint's are: the best any checkpoint can score with
 these control settings), a checkpoint through PolicyRunner + PolicyController, exactly as
 policy_node runs them, or ``takeover``: a checkpoint until the expert takes over (takeover demos,
-sim/takeover.py). An episode lasts as long as the expert's demo of it (its plan plus
-TAIL_S), unless ``max_duration_s`` says otherwise.
+sim/takeover.py). A checkpoint's episode lasts as long as the expert's demo of it (its plan
+plus TAIL_S) and the task's ``overshoot_s`` (room to do more than instructed), unless
+``max_duration_s`` says otherwise; the expert policies' episodes, their own plan's.
 """
 from __future__ import annotations
 
@@ -64,9 +65,10 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
 
 def episode_duration(task: str, seed: int, options: dict[str, Any] | None,
                      kinematics: UR5Kinematics) -> float:
-    """Seconds of the expert's demo of this episode (what a policy trained on it gets)."""
+    """Seconds a policy's episode lasts: the expert's demo of it (what a policy trained on it
+    saw) and the task's ``overshoot_s``, so a count is not ended for the policy."""
     episode = make_episode(task, seed, **(options or {}))
-    return Expert(episode, kinematics, POLICY_HZ).duration + TAIL_S
+    return Expert(episode, kinematics, POLICY_HZ).duration + TAIL_S + episode.spec.overshoot_s
 
 
 class _Actor:

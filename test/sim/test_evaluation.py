@@ -53,6 +53,30 @@ def test_the_expert_chunks_fail_where_the_smoothing_cannot_follow_them(monkeypat
     assert result['success_rate'] == 0.0
 
 
+@pytest.mark.parametrize('pushes', [2, 3])
+def test_an_episodic_policy_that_pushes_once_too_often_fails_within_the_episode(
+        pushes, kinematics):
+    """A policy's episodic episode leaves room for one more push: the demo's length alone
+    ended the episode before another crossing, so a policy that never stops pushing scored
+    as if it had counted (BENCHMARKS.md, forty-second attempt). Here the expert's chunks for
+    one push more, through the checkpoint path."""
+    from remem_vla_ros.sim.evaluation import _ExpertChunks, episode_duration, run_episode
+    from remem_vla_ros.sim.tasks import Expert
+    seed = 100_000
+    demo_s = Expert(make_episode('episodic', seed, pushes=pushes), kinematics).duration + 1.0
+    assert episode_duration('episodic', seed, {'pushes': pushes}, kinematics) > demo_s + 4.9
+
+    def one_too_many(**given):
+        runner = _ExpertChunks(make_episode('episodic', seed, pushes=pushes + 1), kinematics)
+        return run_episode('episodic', seed, 'one-too-many', {'pushes': pushes}, runner,
+                           kinematics, **given)
+
+    assert one_too_many(max_duration_s=demo_s).success          # the deadline counted
+    outcome = one_too_many()
+    assert not outcome.success
+    assert outcome.cause == f'pushed across {pushes + 1} times instead of {pushes}'
+
+
 @pytest.mark.parametrize('task', TASKS)
 def test_the_memoryless_oracle_in_fast_mode_matches_its_plan(task, kinematics):
     """Through the JTC emulation the oracle does what its plan does in the kinematic world

@@ -106,6 +106,10 @@ class Task:
     name = ''
     options: tuple[Option, ...] = ()
     memory = ''                          # what must be remembered (documentation)
+    # A policy's evaluation episode runs this much past the expert's demo of it: where the
+    # task counts actions, the end of the demo would otherwise stop a policy that never
+    # stops from doing one too many, and the deadline would count for it.
+    overshoot_s = 0.0
 
     def build(self, rng: np.random.Generator, options: dict[str, Any]
               ) -> tuple[World, str, dict[str, Any]]:

@@ -43,9 +43,19 @@ def _push(from_y: float) -> list[Waypoint]:
             Waypoint((BLOCK_X, back, CLEAR_Z), True, 0.5)]
 
 
+def _cycle_s() -> float:
+    """One push, the way back to READY and the rest there: the time one more push takes."""
+    return sum(w.seconds for w in [*_push(SIDE_Y), *ready(closed=True, seconds=1.0),
+                                   *wait(READY, True, PAUSE_S)])
+
+
 class Episodic(Task):
     name = 'episodic'
     memory = 'how many times the block has crossed (episodic memory)'
+    # Room for one push more than instructed: the expert's demo ends 2 s after its last rest,
+    # too soon for another crossing, so without this a policy that always pushes again
+    # scored 70 % against chance's 25 % (BENCHMARKS.md, forty-second attempt).
+    overshoot_s = _cycle_s()
     options = (Option('pushes', 'times to push the block across', kind=int, choices=(2, 3),
                       bounds=(2, 5)),)
 
