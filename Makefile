@@ -75,8 +75,19 @@ ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
+# The episodic-memory ablation from nothing ("forty-second attempt": push the block across the
+# line exactly 2 or 3 times; the block's side shows only the parity of the pushes so far). Its
+# own 128-wide backbone, pretrained by the ablation with the text objective (as sequential's);
+# dual and none side by side, about 1 h 45 min on 2 cores. EPISODIC_VARIANTS picks the rows;
+# variants already in runs/ablation-episodic are not retrained.
+EPISODIC_VARIANTS ?= dual none
+ABLATION_EPISODIC_ARGS ?= --tasks episodic --variants $(EPISODIC_VARIANTS) --jobs 2 \
+	$(ABLATION_ONE_TASK) --backbone-steps 3000 \
+	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
+	$(ABLATION_RECIPE)
+
 .PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential ablation-sequential-pause \
-	test bench bench-model bench-bag2dataset bench-gpu docs clean
+	ablation-episodic test bench bench-model bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -117,6 +128,9 @@ ablation-sequential: $(STAMP)
 ablation-sequential-pause: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation-sequential-pause$(SEQUENTIAL_PAUSE_S) \
 		$(ABLATION_SEQUENTIAL_PAUSE_ARGS)
+
+ablation-episodic: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-episodic $(ABLATION_EPISODIC_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test
