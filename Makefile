@@ -78,7 +78,7 @@ ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
 # The episodic-memory ablation from nothing ("forty-second attempt": push the block across the
 # line exactly 2 or 3 times; the block's side shows only the parity of the pushes so far). Its
 # own 128-wide backbone, pretrained by the ablation with the text objective (as sequential's);
-# dual and none side by side, about 1 h 45 min on 2 cores. EPISODIC_VARIANTS picks the rows;
+# dual and none side by side, about 1 h 40 min on 2 cores. EPISODIC_VARIANTS picks the rows;
 # variants already in runs/ablation-episodic are not retrained.
 EPISODIC_VARIANTS ?= dual none
 ABLATION_EPISODIC_ARGS ?= --tasks episodic --variants $(EPISODIC_VARIANTS) --jobs 2 \
