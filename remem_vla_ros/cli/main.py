@@ -826,7 +826,9 @@ def build_parser() -> argparse.ArgumentParser:
                     'emulation, scene, PolicyRunner + PolicyController) in-process on a '
                     'simulated clock. Mode ros: mock_arm_node, sim_scene_node and policy_node '
                     'as processes, driven through their services in real time. An episode '
-                    'lasts as long as the expert\'s demo of it unless --max-duration is given.')
+                    'lasts as long as the expert\'s demo of it, and on a task that counts '
+                    'actions (episodic) one action longer, so that a policy can do one too '
+                    'many, unless --max-duration is given.')
     evaluate.add_argument('--checkpoint', help='checkpoint directory to evaluate')
     evaluate.add_argument('--policy', default='checkpoint',
                           choices=('checkpoint', 'expert', 'memoryless-oracle', 'expert-chunks'),
@@ -840,7 +842,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help='fast (in-process, simulated clock; default) or ros (processes, '
                           'real time)')
     evaluate.add_argument('--max-duration', type=float, metavar='S',
-                          help='seconds per checkpoint episode (default: the demo\'s length)')
+                          help='seconds per checkpoint episode (default: the demo\'s length, '
+                          'and on episodic one push more)')
     add_control_options(evaluate)
     add_torch_threads(evaluate)
     evaluate.add_argument('--command-latency', type=float, metavar='S',
@@ -1114,7 +1117,8 @@ def build_parser() -> argparse.ArgumentParser:
     inspect.add_argument('--seed', type=int, default=100_000, help='episode seed (100000)')
     add_task_options(inspect)
     inspect.add_argument('--max-duration', type=float, metavar='S',
-                         help='seconds of episode (default: the demo\'s length)')
+                         help='seconds of episode (default: the demo\'s length, and on '
+                         'episodic one push more)')
     add_control_options(inspect)
     add_torch_threads(inspect)
     inspect.add_argument('--out', default='inspect', help='output directory (inspect)')
