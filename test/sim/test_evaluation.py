@@ -60,10 +60,11 @@ def test_an_episodic_policy_that_pushes_once_too_often_fails_within_the_episode(
     ended the episode before another crossing, so a policy that never stops pushing scored
     as if it had counted (BENCHMARKS.md, forty-second attempt). Here the expert's chunks for
     one push more, through the checkpoint path."""
-    from remem_vla_ros.sim.evaluation import _ExpertChunks, episode_duration, run_episode
+    from remem_vla_ros.sim.evaluation import (
+        _ExpertChunks, episode_duration, run_episode, TAIL_S)
     from remem_vla_ros.sim.tasks import Expert
     seed = 100_000
-    demo_s = Expert(make_episode('episodic', seed, pushes=pushes), kinematics).duration + 1.0
+    demo_s = Expert(make_episode('episodic', seed, pushes=pushes), kinematics).duration + TAIL_S
     assert episode_duration('episodic', seed, {'pushes': pushes}, kinematics) > demo_s + 4.9
 
     def one_too_many(**given):

@@ -43,10 +43,10 @@ def _push(from_y: float) -> list[Waypoint]:
             Waypoint((BLOCK_X, back, CLEAR_Z), True, 0.5)]
 
 
-def _cycle_s() -> float:
-    """One push, the way back to READY and the rest there: the time one more push takes."""
-    return sum(w.seconds for w in [*_push(SIDE_Y), *ready(closed=True, seconds=1.0),
-                                   *wait(READY, True, PAUSE_S)])
+def _cycle(from_y: float) -> list[Waypoint]:
+    """One push from ``from_y``, the way back to READY and the rest there before the next
+    decision."""
+    return [*_push(from_y), *ready(closed=True, seconds=1.0), *wait(READY, True, PAUSE_S)]
 
 
 class Episodic(Task):
@@ -55,7 +55,7 @@ class Episodic(Task):
     # Room for one push more than instructed: the expert's demo ends 2 s after its last rest,
     # too soon for another crossing, so without this a policy that always pushes again
     # scored 70 % against chance's 25 % (BENCHMARKS.md, forty-second attempt).
-    overshoot_s = _cycle_s()
+    overshoot_s = sum(w.seconds for w in _cycle(SIDE_Y))
     options = (Option('pushes', 'times to push the block across', kind=int, choices=(2, 3),
                       bounds=(2, 5)),)
 
@@ -85,7 +85,7 @@ class Episodic(Task):
         moves = [*ready(closed=True, seconds=1.5), *wait(READY, True, PAUSE_S)]
         y = -SIDE_Y
         for _ in range(decisions['pushes']):
-            moves += [*_push(y), *ready(closed=True, seconds=1.0), *wait(READY, True, PAUSE_S)]
+            moves += _cycle(y)
             y = -y
         return moves + wait(READY, True, 1.0)
 
