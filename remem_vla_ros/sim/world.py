@@ -12,6 +12,8 @@ fingertips are TIP_OFFSET below tool0 along its z axis. Rules, checked every ste
 - push: a closed gripper moving low against a block (no block held) shoves it ahead, along
   the direction of motion, to stay PUSH_RADIUS in front;
 - touch: an open gripper's tip just above a block (no grasp) touches it; touches are logged;
+- settle: a block on detents (a slider's notches) that nothing holds or pushes this step and
+  that lies within DETENT_RADIUS of one sits exactly on it;
 - a cue light shows its colour until ``off_at_s``, then goes dark.
 Pure numpy; no ROS, no rendering (render.py draws this state).
 """
@@ -29,6 +31,7 @@ BLOCK_SIZE = 0.04        # m, cube side
 PUSH_RADIUS = BLOCK_SIZE / 2 + 0.015     # m, how far ahead of the tip a pushed block stays
 TOUCH_RADIUS = 0.025     # m
 TOUCH_HEIGHT = 0.02      # m above a block's top face
+DETENT_RADIUS = 0.03     # m, how far off a detent a released block still settles onto it
 
 
 def fingertip(tool_rotation: np.ndarray, tool_position: np.ndarray) -> np.ndarray:
@@ -49,6 +52,16 @@ class Block:
     xy: np.ndarray
     held: bool = False
     z: float = 0.0                        # bottom face height
+    # Where it settles when let go near one (xy each; none: it stays wherever it is left).
+    detents: tuple[tuple[float, float], ...] = ()
+
+
+def _settle(block: Block) -> None:
+    detents = np.asarray(block.detents, dtype=float)
+    distances = np.linalg.norm(detents - block.xy, axis=1)
+    nearest = int(np.argmin(distances))
+    if distances[nearest] < DETENT_RADIUS:
+        block.xy = detents[nearest].copy()
 
 
 @dataclass
@@ -136,6 +149,7 @@ class World:
                     block.xy = self.tip[:2].copy()
                     block.z = max(self.tip[2] - BLOCK_SIZE / 2, 0.0)
         held = any(b.held for b in self.blocks)
+        pushed: set[str] = set()
         moved = self.tip[:2] - previous[:2] if previous is not None else np.zeros(2)
         step = float(np.linalg.norm(moved))
         if gripper_closed and not held and self.tip[2] < BLOCK_SIZE and step > 1e-9:
@@ -149,6 +163,10 @@ class World:
                 across = float(np.linalg.norm(offset - along * direction))
                 if -step < along < PUSH_RADIUS and across < BLOCK_SIZE / 2 + 0.01:
                     block.xy = block.xy + (PUSH_RADIUS - along) * direction
+                    pushed.add(block.name)
+        for block in self.blocks:
+            if block.detents and not block.held and block.name not in pushed:
+                _settle(block)
         for block in self.blocks:
             touching = (not gripper_closed and not block.held
                         and np.linalg.norm(block.xy - self.tip[:2]) < TOUCH_RADIUS

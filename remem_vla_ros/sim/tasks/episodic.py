@@ -5,6 +5,10 @@
 The block sits on one side of a white line. Each push carries it across with the closed
 gripper; after each push the arm waits at READY. The block's side shows the parity of the
 pushes so far, nothing shows the count: after 0 and 2 pushes (or 1 and 3) the frame is the same.
+The block rides a slider with a detent on either side: released near one, it sits exactly on
+it, so where a push left it cannot count the pushes either (without detents the perturbed
+demos' and the policies' pushes walked it a few mm to cm per push, and a policy without
+memory scored 45 % against chance's 25 %: BENCHMARKS.md, forty-third attempt).
 
 Chance: at the decision points whose side matches the instructed count's parity, a memoryless
 policy can only stop with one probability; for 2 or 3 pushes the target is the second such
@@ -60,7 +64,9 @@ class Episodic(Task):
                       bounds=(2, 5)),)
 
     def build(self, rng, options):
-        world = World(blocks=[Block('block', BLOCK_COLOR, np.array([BLOCK_X, -SIDE_Y]))],
+        detents = ((BLOCK_X, -SIDE_Y), (BLOCK_X, SIDE_Y))
+        world = World(blocks=[Block('block', BLOCK_COLOR, np.array([BLOCK_X, -SIDE_Y]),
+                                    detents=detents)],
                       stripes=[Stripe(np.array([LINE_X[0], 0.0]), np.array([LINE_X[1], 0.0]))])
         n = options['pushes']
         return (world, f'push the block across the line exactly {n} times',
