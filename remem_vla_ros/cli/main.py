@@ -200,6 +200,16 @@ def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = Tr
         return False
 
 
+def add_schedule_phase(parser: argparse.ArgumentParser) -> None:
+    # sim.evaluation.SCHEDULE_PHASES, not imported for --help (it loads the kinematics).
+    parser.add_argument('--schedule-phase', choices=('locked', 'random'),
+                        help='fast mode: locked (default), every episode\'s chunk schedule '
+                        'starts at its first tick; random, the first chunk is followed 0 to '
+                        'execute_ticks - 1 ticks fewer (drawn from the seed), so that where '
+                        'the re-plans fall cannot tell a policy its first decision from a '
+                        'later one')
+
+
 def add_perturb_options(parser: argparse.ArgumentParser, where: str) -> None:
     """--perturb-rate/-size/-recover-s (read back by _perturbation)."""
     from remem_vla_ros.sim.perturbation import ATTEMPTS, Perturbation
@@ -337,7 +347,9 @@ def _eval(args: argparse.Namespace) -> int:
         ('--command-latency', args.command_latency, lambda v: v >= 0, 'S >= 0',
          'the latency is the real one'),
         ('--frame-age', args.frame_age, lambda v: 0 <= v < 0.1, 'S in [0, 0.1)',
-         'the frames are as old as the graph makes them'))
+         'the frames are as old as the graph makes them'),
+        ('--schedule-phase', args.schedule_phase, lambda v: True, 'locked|random',
+         'the chunk schedule starts with policy_node\'s first tick'))
     for flag, value, valid, allowed, real in emulations:
         if value is not None and (args.mode == 'ros' or not valid(value)
                                   or args.policy not in ('checkpoint', 'expert-chunks')):
@@ -367,7 +379,8 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         run = evaluate
         extra = {'command_latency_s': args.command_latency or 0.0,
-                 'frame_age_s': args.frame_age or 0.0, 'pair_by_stamp': args.pair_by_stamp}
+                 'frame_age_s': args.frame_age or 0.0, 'pair_by_stamp': args.pair_by_stamp,
+                 'schedule_phase': args.schedule_phase or 'locked'}
     result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
                  progress=not args.no_progress, max_duration_s=args.max_duration,
                  execute_ticks=args.execute_ticks, ddim_steps=args.ddim_steps,
@@ -442,7 +455,8 @@ def _ablation(args: argparse.Namespace) -> int:
                       execute_ticks=args.execute_ticks, perturbation=perturbation,
                       image_format=args.image_format, balanced=args.balanced,
                       ddim_steps=args.ddim_steps, task_options=task_options, jobs=args.jobs,
-                      pretrain_options=pretrain_options)
+                      pretrain_options=pretrain_options,
+                      schedule_phase=args.schedule_phase or 'locked')
     except (RuntimeError, ValueError) as error:
         print(f'remem-vla ablation: {error}', file=sys.stderr)
         return 1
@@ -860,6 +874,7 @@ def build_parser() -> argparse.ArgumentParser:
                           'frames\' capture and keep the chunk on its clock, as policy_node\'s '
                           'observation.pair_by_stamp (default); --no-pair-by-stamp: the newest '
                           'state')
+    add_schedule_phase(evaluate)
     evaluate.add_argument('--stamp-trajectories', action=argparse.BooleanOptionalAction,
                           default=None,
                           help='ros mode: policy_node\'s smoothing.stamp_trajectories (the '
@@ -924,6 +939,7 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument('--ddim-steps', type=int, metavar='N',
                           help='DDIM steps per action chunk in every evaluation (policy_node\'s '
                                'ddim_steps; default: each checkpoint\'s sample_steps)')
+    add_schedule_phase(ablation)
     add_perturb_options(ablation, 'the demos')
     ablation.add_argument('--image-format', default=DEFAULT_IMAGE_FORMAT, choices=IMAGE_FORMATS,
                           help='camera frames of the demos and the dataset: jpeg (q95, the '

@@ -107,6 +107,7 @@ class _Commanded:
     start: float
     chunk: np.ndarray | None = None     # the chunk it executes (None: a brake)
     ticks: int = 0                      # ticks since it was published
+    follow_ticks: int = 1               # ticks it is followed (execute_ticks but for a shift)
 
 
 class PolicyController:
@@ -129,6 +130,20 @@ class PolicyController:
                                         config.gripper_min_hold_s, config.fps)
         self.counters: Counter[str] = Counter()
         self.measured: np.ndarray | None = None     # the last tick's, if fresh
+        self._phase_ticks = 0                       # see shift_schedule
+
+    def shift_schedule(self, ticks: int) -> None:
+        """Follow the next executed chunk ``ticks`` ticks fewer than execute_ticks, once: the
+        phase of the re-plan schedule against what the chunks do. A simulated episode is
+        deterministic, so with every schedule starting at the episode's first tick the
+        re-plans fall at the same moments of a policy's first decision in every episode, and
+        elsewhere at later ones: a policy without memory told its first push from its third
+        by that and beat chance (BENCHMARKS.md, forty-third attempt). Evaluation draws the
+        phase per episode."""
+        if not 0 <= ticks < self.config.execute_ticks:
+            raise ValueError(f'a schedule shift must be in [0, execute_ticks '
+                             f'{self.config.execute_ticks}), got {ticks}')
+        self._phase_ticks = ticks
 
     def commanded_motion(self, now: float, measured: np.ndarray | None, count: bool = True
                          ) -> JointMotion | None:
@@ -229,7 +244,9 @@ class PolicyController:
         trajectory, clipped = keep_within_limits(trajectory, self.config.safety)
         self.counters['clamped'] += clipped
         result.smoothing_ms = (time.perf_counter() - began) * 1e3
-        self.commanded = _Commanded(trajectory, now, chunk)
+        self.commanded = _Commanded(trajectory, now, chunk,
+                                    follow_ticks=self.config.execute_ticks - self._phase_ticks)
+        self._phase_ticks = 0
         self.braking = False
         result.trajectory = trajectory
         result.trajectory_start = now
@@ -250,12 +267,12 @@ class PolicyController:
 
     def _count_followed_tick(self) -> bool:
         """Count this tick against the executed chunk; True while it is still followed (within
-        its execute_ticks and its length, and not braked)."""
+        its follow_ticks and its length, and not braked)."""
         c = self.commanded
         if c is None or c.chunk is None or self.braking:
             return False
         c.ticks += 1
-        return c.ticks < self.config.execute_ticks and c.ticks < len(c.chunk)
+        return c.ticks < c.follow_ticks and c.ticks < len(c.chunk)
 
     def _follow(self, result: TickResult, now: float) -> TickResult:
         """Keep executing the commanded chunk; its row for this tick sets the gripper."""

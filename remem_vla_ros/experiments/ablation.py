@@ -235,16 +235,21 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
 
 def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode: str,
              progress: bool, execute_ticks: int | None = None,
-             ddim_steps: int | None = None, options: dict[str, Any] | None = None
-             ) -> dict[str, Any]:
-    """:param options: the task options every episode is played with (the demos' ones)."""
+             ddim_steps: int | None = None, options: dict[str, Any] | None = None,
+             schedule_phase: str = 'locked') -> dict[str, Any]:
+    """:param options: the task options every episode is played with (the demos' ones).
+    :param schedule_phase: fast mode's (sim/evaluation.py run_episode); ros mode's is locked."""
     path = out / 'eval' / mode / variant / f'{task}.json'
     options = options or {}
+    extra = {'schedule_phase': schedule_phase} if mode == 'fast' else {}
     if path.is_file():
         done = json.loads(path.read_text())
-        asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps, 'options': options}
-        # An evaluation from before results named their options had none.
-        given = {k: done.get(k, {} if k == 'options' else None) for k in asked}
+        asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps, 'options': options,
+                 **extra}
+        # An evaluation from before results named their options (their schedule phase) had
+        # none (a locked one).
+        missing = {'options': {}, 'schedule_phase': 'locked'}
+        given = {k: done.get(k, missing.get(k)) for k in asked}
         if given != asked:
             raise ValueError(f'{path} was evaluated with {given}, not {asked}: give another '
                              '--out or remove it')
@@ -256,7 +261,7 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
         from remem_vla_ros.sim.evaluation import evaluate as run_eval
     result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, options=options,
                       checkpoint=str(run), progress=progress, execute_ticks=execute_ticks,
-                      ddim_steps=ddim_steps)
+                      ddim_steps=ddim_steps, **extra)
     result['execute_ticks'] = execute_ticks
     result['ddim_steps'] = ddim_steps
     result['options'] = options
@@ -342,7 +347,8 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path,
 def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides: list[str],
              progress: bool, tasks: list[str], eval_episodes: int, execute_ticks: int | None,
              ddim_steps: int | None, task_options: dict[str, dict[str, Any]],
-             threads: int | None = None) -> tuple[float, dict[str, dict]]:
+             schedule_phase: str = 'locked', threads: int | None = None
+             ) -> tuple[float, dict[str, dict]]:
     """Train one variant and evaluate it in fast mode; :return: its training seconds and
     its results per task. ``threads``: torch's thread count here (a worker process's)."""
     if threads is not None:
@@ -354,7 +360,8 @@ def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides
     variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
         'long_horizon' in tasks else tasks
     return seconds, {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast', progress,
-                                 execute_ticks, ddim_steps, task_options.get(t))
+                                 execute_ticks, ddim_steps, task_options.get(t),
+                                 schedule_phase)
                      for t in variant_tasks}
 
 
@@ -390,7 +397,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         perturbation=None, image_format: str = DEFAULT_IMAGE_FORMAT,
         balanced: bool = False, ddim_steps: int | None = None,
         task_options: dict[str, dict[str, Any]] | None = None, jobs: int = 1,
-        pretrain_options: dict[str, Any] | None = None) -> dict[str, Any]:
+        pretrain_options: dict[str, Any] | None = None,
+        schedule_phase: str = 'locked') -> dict[str, Any]:
     """The whole experiment into ``out`` (see the module doc).
 
     :param execute_ticks: ControllerConfig.execute_ticks for every evaluation (None: its
@@ -408,10 +416,17 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     :param jobs: variants trained and evaluated side by side (module doc).
     :param pretrain_options: fields of the backbone's pretraining recipe other than its steps
         (``{'opening_frames': 40, 'opening_share': 0.3}``).
+    :param schedule_phase: every fast-mode evaluation's (sim/evaluation.py run_episode):
+        'random' draws the phase of each episode's chunk schedule, 'locked' starts it at the
+        episode's first tick.
     """
     out = Path(out)
     if jobs < 1:
         raise ValueError(f'jobs must be >= 1, got {jobs}')
+    from remem_vla_ros.sim.evaluation import SCHEDULE_PHASES
+    if schedule_phase not in SCHEDULE_PHASES:
+        raise ValueError(f'schedule_phase must be one of {SCHEDULE_PHASES}, got '
+                         f'{schedule_phase!r}')
     task_options = {t: dict(o) for t, o in (task_options or {}).items() if o}
     stray = sorted(set(task_options) - set(tasks))
     if stray:
@@ -436,7 +451,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     results: dict[str, dict[str, dict]] = {'fast': {}, 'ros': {}}
     arguments = dict(out=out, dataset=dataset, steps=steps, train_overrides=train_overrides,
                      tasks=tasks, eval_episodes=eval_episodes, execute_ticks=execute_ticks,
-                     ddim_steps=ddim_steps, task_options=task_options)
+                     ddim_steps=ddim_steps, task_options=task_options,
+                     schedule_phase=schedule_phase)
     if jobs > 1 and len(variants) > 1:
         per_variant = _variants_side_by_side(min(jobs, len(variants)), variants, arguments)
     else:
@@ -453,7 +469,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'pretrain_options': pretrain_options,
                'execute_ticks': execute_ticks,
-               'ddim_steps': ddim_steps,
+               'ddim_steps': ddim_steps, 'schedule_phase': schedule_phase,
                'perturbation': _as_record(perturbation), 'image_format': image_format,
                'balanced': balanced, 'task_options': task_options,
                'eval_episodes': eval_episodes, 'ros_episodes': ros_episodes, 'jobs': jobs,

@@ -40,6 +40,8 @@ from remem_vla_ros.sim.ur5_kinematics import UR5Kinematics, UR_JOINT_NAMES
 CONTROL_HZ = 125.0
 POLICY_HZ = 10.0
 TAIL_S = 1.0           # after the expert's last waypoint, as gen-demos records
+SCHEDULE_PHASES = ('locked', 'random')      # run_episode's schedule_phase
+PHASE_STREAM = 52      # the seed's random stream that draws a 'random' schedule phase
 
 
 @dataclass
@@ -165,7 +167,7 @@ class CheckpointPolicy(_Actor):
     def __init__(self, runner, scene: Scene, duration_s: float,
                  on_tick: Callable[..., None] | None = None,
                  execute_ticks: int | None = None, latency_s: float = 0.0,
-                 pair_by_stamp: bool = True) -> None:
+                 pair_by_stamp: bool = True, schedule_phase: str = 'locked') -> None:
         from remem_vla_ros.control.controller import ControllerConfig, PolicyController
         self.runner = runner
         self.scene = scene
@@ -181,6 +183,13 @@ class CheckpointPolicy(_Actor):
             config, runner.infer, runner.rollback,
             clock=(lambda: self.observed + latency_s) if latency_s > 0 else None)
         self.controller.enabled = True
+        if schedule_phase not in SCHEDULE_PHASES:
+            raise ValueError(f'schedule_phase must be one of {SCHEDULE_PHASES}, got '
+                             f'{schedule_phase!r}')
+        if schedule_phase == 'random':
+            # From the episode's seed (its own stream): the same episode, the same phase.
+            rng = np.random.default_rng([scene.episode.seed, PHASE_STREAM])
+            self.controller.shift_schedule(int(rng.integers(config.execute_ticks)))
         self.duration = duration_s
         self.on_tick = on_tick
         self.gripper_state = gripper_reading()
@@ -237,7 +246,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
                 command_latency_s: float = 0.0,
                 timeline: Timeline | None = None,
                 frame_age_s: float = 0.0, pair_by_stamp: bool = True,
-                takeover=None) -> Outcome:
+                takeover=None, schedule_phase: str = 'locked') -> Outcome:
     """One closed-loop episode in fast mode.
 
     :param observer: called after every control step with (time, the arm's state, the scene),
@@ -259,6 +268,9 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         newest state.
     :param takeover: policy 'takeover': a sim.takeover.Takeover; the checkpoint (``runner``)
         drives until the expert takes over (takeover demos, sim/takeover.py).
+    :param schedule_phase: checkpoint policies: 'locked', every chunk schedule starts at the
+        episode's first tick; 'random', the first chunk is followed 0 to execute_ticks - 1
+        ticks fewer, drawn from the seed (PolicyController.shift_schedule says why).
     """
     if command_latency_s < 0:
         raise ValueError(f'command_latency_s must be >= 0, got {command_latency_s}')
@@ -281,7 +293,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         if policy == 'expert-chunks':
             runner = _ExpertChunks(make_episode(task, seed, **(options or {})), kinematics)
         actor = CheckpointPolicy(runner, scene, duration_s, on_tick, execute_ticks,
-                                 command_latency_s, pair_by_stamp)
+                                 command_latency_s, pair_by_stamp, schedule_phase)
     steps = int(actor.duration * CONTROL_HZ)
     # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
     # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).
@@ -320,12 +332,14 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
              ddim_steps: int | None = None,
              command_latency_s: float = 0.0,
              timelines: Path | None = None,
-             frame_age_s: float = 0.0, pair_by_stamp: bool = True) -> dict[str, Any]:
+             frame_age_s: float = 0.0, pair_by_stamp: bool = True,
+             schedule_phase: str = 'locked') -> dict[str, Any]:
     """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result.
 
     :param ddim_steps: checkpoint policies: DDIM steps per chunk (None: the checkpoint's), as
         policy_node's ddim_steps sets them.
-    :param command_latency_s, frame_age_s, pair_by_stamp: see ``run_episode``.
+    :param command_latency_s, frame_age_s, pair_by_stamp, schedule_phase: see
+        ``run_episode``.
     :param timelines: write each episode's timeline here (``write_timeline``)."""
     from tqdm import tqdm
 
@@ -340,7 +354,8 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
         outcomes.append(run_episode(task, seed + e, policy, options, runner, kinematics,
                                     max_duration_s, execute_ticks=execute_ticks,
                                     command_latency_s=command_latency_s, timeline=timeline,
-                                    frame_age_s=frame_age_s, pair_by_stamp=pair_by_stamp))
+                                    frame_age_s=frame_age_s, pair_by_stamp=pair_by_stamp,
+                                    schedule_phase=schedule_phase))
         if timeline is not None:
             write_timeline(timeline, timelines, task, outcomes[-1], 'fast')
     result = summarize(task, policy if policy != 'checkpoint' else checkpoint, 'fast', outcomes)
@@ -349,6 +364,8 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
     if frame_age_s:
         result['frame_age_s'] = frame_age_s
         result['pair_by_stamp'] = pair_by_stamp
+    if policy not in ('expert', 'memoryless-oracle'):
+        result['schedule_phase'] = schedule_phase
     return result
 
 

@@ -352,6 +352,32 @@ def test_execute_ticks_follows_a_chunk_while_the_model_sees_every_frame():
     assert controller.counters['followed'] == 6 and controller.counters['executed'] == 3
 
 
+@pytest.mark.parametrize('shift', [0, 3])
+def test_a_schedule_shift_replans_the_next_chunk_sooner_once(shift):
+    controller, model = make(execute_ticks=4)
+    controller.shift_schedule(shift)
+    published = [controller.tick(inputs(k * 0.1)).trajectory is not None for k in range(7)]
+    first = 4 - shift
+    assert published == [k in (0, first, first + 4) for k in range(7)]
+    assert model.calls == 7
+
+
+def test_a_shifted_chunk_still_sets_the_gripper_from_its_own_rows():
+    controller, model = make(execute_ticks=5)
+    controller.shift_schedule(2)
+    model.next = lambda chunk: np.c_[chunk[:, :6], np.r_[np.zeros(2), np.ones(28)]]
+    commands = [controller.tick(inputs(k * 0.1)).gripper for k in range(3)]
+    assert commands == [0.0, None, 1.0]           # row 2 at the chunk's third tick
+
+
+@pytest.mark.parametrize('shift', [-1, 4])
+def test_a_schedule_shift_outside_the_chunks_followed_ticks_is_refused(shift):
+    controller, model = make(execute_ticks=4)
+    with pytest.raises(ValueError, match=r'schedule shift must be in \[0, execute_ticks 4\)'):
+        controller.shift_schedule(shift)
+    assert controller.tick(inputs(0.0)).trajectory is not None and model.calls == 1
+
+
 def test_execute_ticks_sets_the_gripper_from_the_followed_chunk_row():
     controller, model = make(execute_ticks=5)
     # The followed chunk opens for two rows, then closes. Every later chunk says "closed" in

@@ -68,7 +68,14 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     two_steps = [a if a != '1' or args[i - 1] != '--ddim-steps' else '2'
                  for i, a in enumerate(args)]
     assert main(two_steps) == 1
-    assert "not {'execute_ticks': 2, 'ddim_steps': 2, 'options': {}}" in capsys.readouterr().err
+    assert "not {'execute_ticks': 2, 'ddim_steps': 2, 'options': {}, 'schedule_phase': " \
+        "'locked'}" in capsys.readouterr().err
+    # Nor are evaluations with the chunk schedule locked to each episode's start taken for
+    # ones with its phase drawn.
+    assert summary['schedule_phase'] == 'locked'
+    assert fast['dual']['visual']['schedule_phase'] == 'locked'
+    assert main([*args, '--schedule-phase', 'random']) == 1
+    assert "'schedule_phase': 'random'}" in capsys.readouterr().err
 
 
 def test_variants_side_by_side_train_and_evaluate_each_in_its_own_process(tmp_path, capsys):
@@ -148,7 +155,7 @@ def test_task_options_reach_the_demos_and_the_evaluations_and_are_not_mixed(tmp_
                                options={'cue_s': 10})
     assert asked['eval'] == {'cue_s': 10} and result['options'] == {'cue_s': 10}
     with pytest.raises(ValueError, match="not {'execute_ticks': None, 'ddim_steps': None, "
-                       "'options': {}}"):
+                       "'options': {}, 'schedule_phase': 'locked'}"):
         ablation.evaluate(tmp_path, tmp_path / 'run', 'dual', 'visual', 2, 'fast', False)
     # The table names what the task was played with.
     text = ablation.table({'none': {'visual': result}}, ['visual'], 'fast', lit)

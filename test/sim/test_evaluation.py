@@ -200,6 +200,42 @@ def test_frames_a_camera_period_old_come_with_the_state_they_show(monkeypatch, p
         run_episode('spatial', 0, 'expert-chunks', frame_age_s=0.1)
 
 
+def test_a_random_schedule_phase_is_drawn_per_episode_from_its_seed(monkeypatch, kinematics):
+    """'random' shifts each episode's first chunk by 0 to execute_ticks - 1 ticks, the same for
+    the same seed; 'locked' never shifts; either way the expert's chunks still succeed."""
+    from remem_vla_ros.control.controller import PolicyController
+    from remem_vla_ros.sim.evaluation import run_episode
+    shifts = []
+    monkeypatch.setattr(PolicyController, 'shift_schedule',
+                        lambda self, ticks: shifts.append(ticks))
+    for seed in [*range(8), 3]:
+        run_episode('spatial', seed, 'expert-chunks', None, kinematics=kinematics,
+                    max_duration_s=0.2, execute_ticks=15, schedule_phase='random')
+    assert all(0 <= s < 15 for s in shifts) and len(set(shifts)) > 2
+    assert shifts[-1] == shifts[3]
+    run_episode('spatial', 0, 'expert-chunks', None, kinematics=kinematics, max_duration_s=0.2,
+                execute_ticks=15)
+    assert len(shifts) == 9                    # locked, the default: no shift
+    monkeypatch.undo()
+    outcome = run_episode('episodic', 100_000, 'expert-chunks', None, kinematics=kinematics,
+                          execute_ticks=15, schedule_phase='random')
+    assert outcome.success, outcome.cause
+    with pytest.raises(ValueError, match=r"schedule_phase must be one of \('locked', 'random'\)"):
+        run_episode('spatial', 0, 'expert-chunks', schedule_phase='drifting')
+
+
+@pytest.mark.parametrize('extra', [['--mode', 'ros'], ['--policy', 'expert']])
+def test_a_random_schedule_phase_outside_fast_mode_checkpoints_is_refused(tmp_path, capsys,
+                                                                          extra):
+    command = ['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--schedule-phase',
+               'random', '--json', str(tmp_path / 'r.json'), '--no-progress']
+    assert main(command + extra) == 2
+    assert '--schedule-phase locked|random is for a checkpoint or expert-chunks in --mode ' \
+        "fast (in ros mode the chunk schedule starts with policy_node's first tick)" in \
+        capsys.readouterr().err
+    assert not (tmp_path / 'r.json').exists()
+
+
 # A fast-mode emulation flag, a good value, a bad one, and the refusal's message.
 EMULATIONS = [('--command-latency', '0.1', '-0.1',
                '--command-latency S >= 0 is for a checkpoint or expert-chunks in --mode fast'),
