@@ -79,10 +79,12 @@ ABLATION_SEQUENTIAL_PAUSE_ARGS ?= --tasks sequential \
 # line exactly 2 or 3 times; the block's side shows only the parity of the pushes so far). Its
 # own 128-wide backbone, pretrained by the ablation with the text objective (as sequential's);
 # dual and none side by side, about 1 h 40 min on 2 cores. EPISODIC_VARIANTS picks the rows;
-# variants already in runs/ablation-episodic are not retrained.
+# variants already in runs/ablation-episodic are not retrained. Each evaluation episode's chunk
+# schedule starts at a phase drawn from its seed: locked to the episode's start, where the
+# re-plans fell told a policy without memory its first push from its third (forty-third).
 EPISODIC_VARIANTS ?= dual none
 ABLATION_EPISODIC_ARGS ?= --tasks episodic --variants $(EPISODIC_VARIANTS) --jobs 2 \
-	$(ABLATION_ONE_TASK) --backbone-steps 3000 \
+	$(ABLATION_ONE_TASK) --backbone-steps 3000 --schedule-phase random \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
