@@ -7,8 +7,9 @@ gripper; after each push the arm waits at READY. The block's side shows the pari
 pushes so far, nothing shows the count: after 0 and 2 pushes (or 1 and 3) the frame is the same.
 The block rides a slider with a detent on either side: released near one, it sits exactly on
 it, so where a push left it cannot count the pushes either (without detents the perturbed
-demos' and the policies' pushes walked it a few mm to cm per push, and a policy without
-memory scored 45 % against chance's 25 %: BENCHMARKS.md, forty-third attempt).
+demos' and the policies' pushes left it further off with each, and with that cue a policy
+without memory scored 47 % against chance's 25 %, the chunk schedule's phase drawn:
+BENCHMARKS.md, forty-third attempt).
 
 Chance: at the decision points whose side matches the instructed count's parity, a memoryless
 policy can only stop with one probability; for 2 or 3 pushes the target is the second such
