@@ -423,10 +423,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     out = Path(out)
     if jobs < 1:
         raise ValueError(f'jobs must be >= 1, got {jobs}')
-    from remem_vla_ros.sim.evaluation import SCHEDULE_PHASES
-    if schedule_phase not in SCHEDULE_PHASES:
-        raise ValueError(f'schedule_phase must be one of {SCHEDULE_PHASES}, got '
-                         f'{schedule_phase!r}')
+    from remem_vla_ros.sim.evaluation import check_schedule_phase
+    check_schedule_phase(schedule_phase)
     task_options = {t: dict(o) for t, o in (task_options or {}).items() if o}
     stray = sorted(set(task_options) - set(tasks))
     if stray:

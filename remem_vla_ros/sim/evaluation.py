@@ -44,6 +44,12 @@ SCHEDULE_PHASES = ('locked', 'random')      # run_episode's schedule_phase
 PHASE_STREAM = 52      # the seed's random stream that draws a 'random' schedule phase
 
 
+def check_schedule_phase(schedule_phase: str) -> None:
+    if schedule_phase not in SCHEDULE_PHASES:
+        raise ValueError(f'schedule_phase must be one of {SCHEDULE_PHASES}, got '
+                         f'{schedule_phase!r}')
+
+
 @dataclass
 class Outcome:
     seed: int
@@ -183,9 +189,7 @@ class CheckpointPolicy(_Actor):
             config, runner.infer, runner.rollback,
             clock=(lambda: self.observed + latency_s) if latency_s > 0 else None)
         self.controller.enabled = True
-        if schedule_phase not in SCHEDULE_PHASES:
-            raise ValueError(f'schedule_phase must be one of {SCHEDULE_PHASES}, got '
-                             f'{schedule_phase!r}')
+        check_schedule_phase(schedule_phase)
         if schedule_phase == 'random':
             # From the episode's seed (its own stream): the same episode, the same phase.
             rng = np.random.default_rng([scene.episode.seed, PHASE_STREAM])

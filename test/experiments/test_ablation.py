@@ -195,6 +195,14 @@ def test_an_unknown_variant_is_a_clear_error(tmp_path, capsys):
     assert not (tmp_path / 'y/bags').exists()
 
 
+def test_an_unknown_schedule_phase_is_refused_before_the_demos(tmp_path):
+    from remem_vla_ros.experiments import ablation
+    with pytest.raises(ValueError, match="schedule_phase must be one of"):
+        ablation.run(tmp_path / 'y', ['visual'], ['dual'], 1, 1, 1, 0, [], progress=False,
+                     schedule_phase='drifting')
+    assert not (tmp_path / 'y/bags').exists()
+
+
 def test_ddim_steps_beyond_the_heads_timesteps_are_refused_before_training(tmp_path, capsys):
     assert main(['ablation', '--out', str(tmp_path / 'y'), '--train-option',
                  'model.action_head.train_steps=10', '--train-option',
