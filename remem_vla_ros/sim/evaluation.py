@@ -41,6 +41,7 @@ CONTROL_HZ = 125.0
 POLICY_HZ = 10.0
 TAIL_S = 1.0           # after the expert's last waypoint, as gen-demos records
 SCHEDULE_PHASES = ('locked', 'random')      # run_episode's schedule_phase
+EXPERT_POLICIES = ('expert', 'memoryless-oracle')    # scripted: no controller, no schedule
 PHASE_STREAM = 52      # the seed's random stream that draws a 'random' schedule phase
 
 
@@ -284,7 +285,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
     scene = Scene(kinematics, task, seed, options)
     arm = MockArm(MockArmConfig())
     duration_s = max_duration_s or episode_duration(task, seed, options, kinematics)
-    if policy in ('expert', 'memoryless-oracle'):
+    if policy in EXPERT_POLICIES:
         actor = _ExpertPolicy(scene, kinematics, policy == 'memoryless-oracle', options,
                               perturbations)
     elif perturbations is not None:
@@ -368,7 +369,7 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
     if frame_age_s:
         result['frame_age_s'] = frame_age_s
         result['pair_by_stamp'] = pair_by_stamp
-    if policy not in ('expert', 'memoryless-oracle'):
+    if policy not in EXPERT_POLICIES:
         result['schedule_phase'] = schedule_phase
     return result
 
