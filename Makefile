@@ -88,8 +88,19 @@ ABLATION_EPISODIC_ARGS ?= --tasks episodic --variants $(EPISODIC_VARIANTS) --job
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
+# The spatial-memory ablation on the recipe that won sequential and episodic ("forty-fourth
+# attempt"): its own 128-wide backbone pretrained by the ablation with the fade-in and the text
+# objective, 100 balanced demos, each evaluation episode's chunk schedule at a drawn phase. The
+# rows of ABLATION_ARGS above are the older recipe (the 64-wide `pt1`, 40 demos, locked phase).
+# SPATIAL_VARIANTS picks the rows; variants already in runs/ablation-spatial are not retrained.
+SPATIAL_VARIANTS ?= dual none
+ABLATION_SPATIAL_ARGS ?= --tasks spatial --variants $(SPATIAL_VARIANTS) --jobs 2 \
+	$(ABLATION_ONE_TASK) --backbone-steps 3000 --schedule-phase random \
+	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
+	$(ABLATION_RECIPE)
+
 .PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential ablation-sequential-pause \
-	ablation-episodic test bench bench-model bench-bag2dataset bench-gpu docs clean
+	ablation-episodic ablation-spatial test bench bench-model bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -133,6 +144,9 @@ ablation-sequential-pause: $(STAMP)
 
 ablation-episodic: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation-episodic $(ABLATION_EPISODIC_ARGS)
+
+ablation-spatial: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-spatial $(ABLATION_SPATIAL_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test
