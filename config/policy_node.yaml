@@ -36,6 +36,7 @@ policy_node:
     torch_threads: 1
     ddim_steps: 0
     seed: 0
+    draw_schedule_phase: false
     limits:
       max_velocity_rad_s: 1.0
       max_acceleration_rad_s2: 5.0

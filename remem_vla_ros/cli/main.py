@@ -203,11 +203,11 @@ def _perturbation(args: argparse.Namespace, command: str, can_perturb: bool = Tr
 def add_schedule_phase(parser: argparse.ArgumentParser) -> None:
     # sim.evaluation.SCHEDULE_PHASES, not imported for --help (it loads the kinematics).
     parser.add_argument('--schedule-phase', choices=('locked', 'random'),
-                        help='fast mode: locked (default), every episode\'s chunk schedule '
-                        'starts at its first tick; random, the first chunk is followed 0 to '
-                        'execute_ticks - 1 ticks fewer (drawn from the seed), so that where '
-                        'the re-plans fall cannot tell a policy its first decision from a '
-                        'later one')
+                        help='locked (default), every episode\'s chunk schedule starts at its '
+                        'first tick; random, the first chunk is followed 0 to execute_ticks - 1 '
+                        'ticks fewer (drawn from the seed; in ros mode policy_node\'s '
+                        'draw_schedule_phase draws the same), so that where the re-plans fall '
+                        'cannot tell a policy its first decision from a later one')
 
 
 def add_perturb_options(parser: argparse.ArgumentParser, where: str) -> None:
@@ -347,15 +347,17 @@ def _eval(args: argparse.Namespace) -> int:
         ('--command-latency', args.command_latency, lambda v: v >= 0, 'S >= 0',
          'the latency is the real one'),
         ('--frame-age', args.frame_age, lambda v: 0 <= v < 0.1, 'S in [0, 0.1)',
-         'the frames are as old as the graph makes them'),
-        ('--schedule-phase', args.schedule_phase, lambda v: True, 'locked|random',
-         'the chunk schedule starts with policy_node\'s first tick'))
+         'the frames are as old as the graph makes them'))
     for flag, value, valid, allowed, real in emulations:
         if value is not None and (args.mode == 'ros' or not valid(value)
                                   or args.policy not in ('checkpoint', 'expert-chunks')):
             print(f'remem-vla eval: {flag} {allowed} is for a checkpoint or expert-chunks in '
                   f'--mode fast (in ros mode {real})', file=sys.stderr)
             return 2
+    if args.schedule_phase is not None and args.policy not in ('checkpoint', 'expert-chunks'):
+        print(f'remem-vla eval: --schedule-phase is for a checkpoint or expert-chunks (the '
+              f'scripted {args.policy} follows no chunk schedule)', file=sys.stderr)
+        return 2
     if args.stamp_trajectories is not None and (args.mode != 'ros'
                                                 or args.policy != 'checkpoint'):
         print('remem-vla eval: --[no-]stamp-trajectories sets policy_node\'s parameter: a '
@@ -372,15 +374,14 @@ def _eval(args: argparse.Namespace) -> int:
     # Checked here: in ros mode policy_node loads it, in another process.
     if args.checkpoint and not _checkpoint_readable(args.checkpoint, 'eval'):
         return 1
-    extra = {}
     if args.mode == 'ros':
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run
         extra = {'stamp_trajectories': args.stamp_trajectories}
     else:
         run = evaluate
         extra = {'command_latency_s': args.command_latency or 0.0,
-                 'frame_age_s': args.frame_age or 0.0, 'pair_by_stamp': args.pair_by_stamp,
-                 'schedule_phase': args.schedule_phase or 'locked'}
+                 'frame_age_s': args.frame_age or 0.0, 'pair_by_stamp': args.pair_by_stamp}
+    extra['schedule_phase'] = args.schedule_phase or 'locked'
     result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
                  progress=not args.no_progress, max_duration_s=args.max_duration,
                  execute_ticks=args.execute_ticks, ddim_steps=args.ddim_steps,

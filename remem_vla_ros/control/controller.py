@@ -37,6 +37,15 @@ from remem_vla_ros.control.smoothing import (JointMotion, SmoothingConfig, Smoot
 # A chunk's actions due sooner than this after the trajectory starts are dropped (the start
 # state bridges to the next): the late part of a chunk is in the past by then.
 MIN_AHEAD_S = 1e-3
+PHASE_STREAM = 52      # the episode seed's random stream that draws a schedule phase
+
+
+def drawn_schedule_shift(seed: int, execute_ticks: int) -> int:
+    """A schedule shift for ``PolicyController.shift_schedule`` drawn from an episode's seed,
+    0 to execute_ticks - 1 (its own stream: the same episode, the same phase). Fast-mode
+    evaluation and policy_node (``draw_schedule_phase``) draw it alike, so the two modes run
+    an episode on the same schedule."""
+    return int(np.random.default_rng([seed, PHASE_STREAM]).integers(execute_ticks))
 
 
 @dataclass(frozen=True)
@@ -290,5 +299,6 @@ class PolicyController:
         """A new episode: the gripper's state is unknown again; the arm keeps its command, but
         the next tick replans (the old chunk was decided by the old episode's memory)."""
         self.gripper.reset()
+        self._phase_ticks = 0           # an unused shift was the old episode's
         if self.commanded is not None:
             self.commanded.chunk = None

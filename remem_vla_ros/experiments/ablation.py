@@ -238,14 +238,14 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
              ddim_steps: int | None = None, options: dict[str, Any] | None = None,
              schedule_phase: str = 'locked') -> dict[str, Any]:
     """:param options: the task options every episode is played with (the demos' ones).
-    :param schedule_phase: fast mode's (sim/evaluation.py run_episode); ros mode's is locked."""
+    :param schedule_phase: sim/evaluation.py run_episode's (in ros mode policy_node draws the
+        same, ros/graph_evaluation.py)."""
     path = out / 'eval' / mode / variant / f'{task}.json'
     options = options or {}
-    extra = {'schedule_phase': schedule_phase} if mode == 'fast' else {}
     if path.is_file():
         done = json.loads(path.read_text())
         asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps, 'options': options,
-                 **extra}
+                 'schedule_phase': schedule_phase}
         # An evaluation from before results named their options (their schedule phase) had
         # none (a locked one).
         missing = {'options': {}, 'schedule_phase': 'locked'}
@@ -261,7 +261,7 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
         from remem_vla_ros.sim.evaluation import evaluate as run_eval
     result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, options=options,
                       checkpoint=str(run), progress=progress, execute_ticks=execute_ticks,
-                      ddim_steps=ddim_steps, **extra)
+                      ddim_steps=ddim_steps, schedule_phase=schedule_phase)
     result['execute_ticks'] = execute_ticks
     result['ddim_steps'] = ddim_steps
     result['options'] = options
@@ -416,9 +416,9 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     :param jobs: variants trained and evaluated side by side (module doc).
     :param pretrain_options: fields of the backbone's pretraining recipe other than its steps
         (``{'opening_frames': 40, 'opening_share': 0.3}``).
-    :param schedule_phase: every fast-mode evaluation's (sim/evaluation.py run_episode):
-        'random' draws the phase of each episode's chunk schedule, 'locked' starts it at the
-        episode's first tick.
+    :param schedule_phase: every evaluation's (sim/evaluation.py run_episode, and in ros mode
+        policy_node's draw_schedule_phase): 'random' draws the phase of each episode's chunk
+        schedule, 'locked' starts it at the episode's first tick.
     """
     out = Path(out)
     if jobs < 1:
@@ -462,7 +462,8 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         run_dir = out / 'runs' / variants[0]
         results['ros'][variants[0]] = {t: evaluate(out, run_dir, variants[0], t, ros_episodes,
                                                    'ros', progress, execute_ticks,
-                                                   ddim_steps, task_options.get(t))
+                                                   ddim_steps, task_options.get(t),
+                                                   schedule_phase)
                                        for t in tasks}
     summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'pretrain_options': pretrain_options,

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from remem_vla_ros.ros.sim_graph import SimGraph, STREAM_HZ
-from remem_vla_ros.sim.evaluation import (episode_duration, Outcome, summarize, TAIL_S,
-                                          write_timeline)
+from remem_vla_ros.sim.evaluation import (check_schedule_phase, episode_duration, Outcome,
+                                          summarize, TAIL_S, write_timeline)
 from remem_vla_ros.sim.strip import write_strip
 from remem_vla_ros.sim.tasks import Expert, make_episode
 from remem_vla_ros.sim.timeline import Timeline
@@ -58,10 +58,14 @@ class _Filmstrip:
 
 
 def policy_parameters(execute_ticks: int | None, ddim_steps: int | None = None,
-                      stamp_trajectories: bool | None = None) -> dict[str, Any]:
-    """policy_node's parameters for a graph started here (None: the node's default)."""
+                      stamp_trajectories: bool | None = None,
+                      schedule_phase: str = 'locked') -> dict[str, Any]:
+    """policy_node's parameters for a graph started here (None: the node's default;
+    ``schedule_phase`` 'random' sets draw_schedule_phase, 'locked' leaves it off)."""
+    check_schedule_phase(schedule_phase)
     given = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps,
-             'smoothing.stamp_trajectories': stamp_trajectories}
+             'smoothing.stamp_trajectories': stamp_trajectories,
+             'draw_schedule_phase': True if schedule_phase == 'random' else None}
     return {name: value for name, value in given.items() if value is not None}
 
 
@@ -73,7 +77,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
                  seeds: list[int] | None = None,
                  ddim_steps: int | None = None,
                  timelines: Path | None = None,
-                 stamp_trajectories: bool | None = None) -> dict[str, Any]:
+                 stamp_trajectories: bool | None = None,
+                 schedule_phase: str = 'locked') -> dict[str, Any]:
     """:param strips: write an image strip of each episode's third-person view here.
     :param graph: a running SimGraph to use (its policy_node if it has one), e.g. to run
         several tasks on one set of processes; None starts one for these episodes.
@@ -83,6 +88,9 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
         the checkpoint's).
     :param stamp_trajectories: policy_node's smoothing.stamp_trajectories for a graph started
         here (None: its default).
+    :param schedule_phase: for a graph started here, 'random' has policy_node draw each
+        episode's schedule phase from its seed, as fast mode does (sim/evaluation.py
+        run_episode); 'locked', every schedule starts at the episode's first tick.
     :param seeds: the episodes' seeds (``episodes`` of them); None: ``seed``, ``seed + 1``, ...
     :param timelines: write each episode's timeline here, from sim_scene_node's task states
         (sim/timeline.py; 30 a second, where fast mode's has every control step's changes)."""
@@ -91,7 +99,7 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
     if graph is None:
         with SimGraph(task, log_dir=log_dir,
                       policy_parameters=policy_parameters(execute_ticks, ddim_steps,
-                                                          stamp_trajectories),
+                                                          stamp_trajectories, schedule_phase),
                       checkpoint=checkpoint if policy == 'checkpoint' else None) as graph:
             return evaluate_ros(task, episodes, policy, seed, options, checkpoint, progress,
                                 max_duration_s, log_dir, strips, graph, seeds=seeds,
@@ -136,6 +144,8 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
     if policy == 'checkpoint':
         result['policy_timing'] = policy_timing(graph.policy_diagnostics)
         result['policy_parameters'] = dict(graph.policy_parameters)     # beyond its defaults
+        drawn = graph.policy_parameters.get('draw_schedule_phase', False)
+        result['schedule_phase'] = 'random' if drawn else 'locked'
         result['arm'] = {k: float(v) for k, v in graph.arm_diagnostics.items() if k in ARM_KEYS}
     return result
 

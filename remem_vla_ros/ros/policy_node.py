@@ -40,7 +40,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from remem_vla_ros.bag.images import ImageError, decode, square_resize
 from remem_vla_ros.control.controller import (ControllerConfig, PolicyController, TickInputs,
-                                              TickResult)
+                                              TickResult, drawn_schedule_shift)
 from remem_vla_ros.control.gripper import Hysteresis
 from remem_vla_ros.control.observation import JointHistory, observed_instant
 from remem_vla_ros.control.safety import SafetyConfig
@@ -127,6 +127,11 @@ PARAMETERS = (
     ParameterSpec('seed', 0, 'seed of the DDIM noise, read at every ~/reset_episode (an '
                   'evaluation gives each episode its own)', min_value=0,
                   max_value=2**31 - 1, read_only=False),
+    ParameterSpec('draw_schedule_phase', False, 'at every ~/reset_episode, follow the first '
+                  'chunk 0 to execute_ticks - 1 ticks fewer, drawn from seed (as fast-mode '
+                  'evaluation\'s --schedule-phase random): against a deterministic simulator a '
+                  'schedule that starts at every episode\'s first tick tells a policy the time. '
+                  'false: it starts there', read_only=False),
     ParameterSpec('limits.max_velocity_rad_s', _SMOOTHING.max_velocity,
                   'joint velocity limit of the smoothing',
                   min_value=0.01, max_value=3.14),
@@ -347,6 +352,7 @@ class PolicyNode(Node):
             compensate_latency=values['smoothing.compensate_latency']),
             self.runner.infer, self.runner.rollback, clock=time.monotonic)
         self.controller.enabled = values['auto_start']
+        self._draw_schedule_phase(values['seed'])
         self.first_point_s = values['smoothing.first_point_s']
         self.persistence = Path(values['persistence.path'] or os.path.expanduser(
             '~/.ros/remem_vla_ros/policy_node.memory'))
@@ -595,12 +601,25 @@ class PolicyNode(Node):
                               noise_seed=self.get_parameter('seed').value)
             self.pending_instruction = None
             self.controller.reset()
+            shift = self._draw_schedule_phase(self.get_parameter('seed').value)
             if self.values['persistence.enabled']:
                 self.runner.snapshot(self.persistence)
         response.success = True
         response.message = f'new episode: {self.runner.instruction!r}'
+        if shift is not None:
+            followed = self.controller.config.execute_ticks - shift
+            response.message += f', first chunk followed {followed} ticks'
         self.get_logger().info(response.message)
         return response
+
+    def _draw_schedule_phase(self, seed: int) -> int | None:
+        """With draw_schedule_phase, shift the episode's chunk schedule by the seed's draw;
+        :return: the shift, None without."""
+        if not self.get_parameter('draw_schedule_phase').value:
+            return None
+        shift = drawn_schedule_shift(seed, self.controller.config.execute_ticks)
+        self.controller.shift_schedule(shift)
+        return shift
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response
                    ) -> SetBool.Response:

@@ -200,7 +200,8 @@ class SimGraph:
             self.instruction.publish(String(data=instruction))
             self.spin(0.05)
             response = call_service(self.executor, self.policy_reset, Trigger.Request())
-            if response.message == f'new episode: {instruction!r}':
+            # The reply may go on (the schedule's phase drawn); the quotes end the name.
+            if response.message.startswith(f'new episode: {instruction!r}'):
                 return
         raise GraphTimeout(f'policy_node did not take the instruction {instruction!r}')
 

@@ -42,7 +42,6 @@ POLICY_HZ = 10.0
 TAIL_S = 1.0           # after the expert's last waypoint, as gen-demos records
 SCHEDULE_PHASES = ('locked', 'random')      # run_episode's schedule_phase
 EXPERT_POLICIES = ('expert', 'memoryless-oracle')    # scripted: no controller, no schedule
-PHASE_STREAM = 52      # the seed's random stream that draws a 'random' schedule phase
 
 
 def check_schedule_phase(schedule_phase: str) -> None:
@@ -175,7 +174,8 @@ class CheckpointPolicy(_Actor):
                  on_tick: Callable[..., None] | None = None,
                  execute_ticks: int | None = None, latency_s: float = 0.0,
                  pair_by_stamp: bool = True, schedule_phase: str = 'locked') -> None:
-        from remem_vla_ros.control.controller import ControllerConfig, PolicyController
+        from remem_vla_ros.control.controller import (ControllerConfig, PolicyController,
+                                                      drawn_schedule_shift)
         self.runner = runner
         self.scene = scene
         # The episode's seed draws its noise too: spatial scenes differ only by the start pad,
@@ -192,9 +192,8 @@ class CheckpointPolicy(_Actor):
         self.controller.enabled = True
         check_schedule_phase(schedule_phase)
         if schedule_phase == 'random':
-            # From the episode's seed (its own stream): the same episode, the same phase.
-            rng = np.random.default_rng([scene.episode.seed, PHASE_STREAM])
-            self.controller.shift_schedule(int(rng.integers(config.execute_ticks)))
+            self.controller.shift_schedule(
+                drawn_schedule_shift(scene.episode.seed, config.execute_ticks))
         self.duration = duration_s
         self.on_tick = on_tick
         self.gripper_state = gripper_reading()

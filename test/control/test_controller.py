@@ -6,7 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from remem_vla_ros.control.controller import ControllerConfig, PolicyController, TickInputs
+from remem_vla_ros.control.controller import (ControllerConfig, PolicyController, TickInputs,
+                                              drawn_schedule_shift)
 from remem_vla_ros.control.gripper import GripperCommander
 from remem_vla_ros.control.smoothing import JointMotion, SmoothingConfig, brake, smooth
 
@@ -368,6 +369,17 @@ def test_a_shifted_chunk_still_sets_the_gripper_from_its_own_rows():
     model.next = lambda chunk: np.c_[chunk[:, :6], np.r_[np.zeros(2), np.ones(28)]]
     commands = [controller.tick(inputs(k * 0.1)).gripper for k in range(3)]
     assert commands == [0.0, None, 1.0]           # row 2 at the chunk's third tick
+
+
+def test_a_drawn_schedule_shift_is_the_seeds_and_a_reset_drops_an_unused_one():
+    draws = [drawn_schedule_shift(seed, 15) for seed in range(60)]
+    assert all(0 <= d < 15 for d in draws) and len(set(draws)) >= 10
+    assert draws == [drawn_schedule_shift(seed, 15) for seed in range(60)]
+    controller, model = make(execute_ticks=4)
+    controller.shift_schedule(3)
+    controller.reset()                  # the episode ended before its first chunk
+    published = [controller.tick(inputs(k * 0.1)).trajectory is not None for k in range(5)]
+    assert published == [True, False, False, False, True]
 
 
 @pytest.mark.parametrize('shift', [-1, 4])

@@ -16,7 +16,7 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     out = tmp_path / 'ros.json'
     assert main(['eval', '--checkpoint', str(checkpoint), '--task', 'visual', '--mode', 'ros',
                  '--episodes', '1', '--max-duration', '3', '--json', str(out),
-                 '--stamp-trajectories', '--no-progress']) == 0
+                 '--stamp-trajectories', '--schedule-phase', 'random', '--no-progress']) == 0
     result = json.loads(out.read_text())
     assert result['mode'] == 'ros' and result['episodes'] == 1
     outcome = result['outcomes'][0]
@@ -42,6 +42,10 @@ def test_a_checkpoint_drives_one_episode_through_the_real_nodes(tmp_path, capsys
     assert timing['unpaired_ticks'] < 0.5 * timing['executed_ticks']
     # --stamp-trajectories reached policy_node; it reports publishes held up past the lead.
     assert result['policy_parameters']['smoothing.stamp_trajectories'] is True
+    # --schedule-phase random reached it too (its reset replies name the first chunk's ticks,
+    # which the graph takes as the instruction's reply; test_policy_node checks the draw).
+    assert result['policy_parameters']['draw_schedule_phase'] is True
+    assert result['schedule_phase'] == 'random'
     assert timing['late_publishes'] < 0.5 * timing['executed_ticks']
     # The mock arm took every trajectory, each on its stamp: planned, then received within
     # the tick's period on average (what a zero stamp would have added to the arm's lag). The

@@ -15,6 +15,7 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from remem_vla_ros.control.controller import drawn_schedule_shift
 from remem_vla_ros.control.smoothing import JointMotion, Trajectory
 from remem_vla_ros.model.checkpoint import CheckpointInfo, save_checkpoint
 from remem_vla_ros.model.config import preset
@@ -243,6 +244,50 @@ def test_closed_loop_reset_stale_and_disable(ros, launch, checkpoint):
     count = len(rig.trajectories)
     ros.spin_for(1.0)
     assert len(rig.trajectories) == count
+
+
+def test_a_drawn_schedule_phase_shortens_each_episodes_first_chunk(ros, launch, checkpoint):
+    """draw_schedule_phase: at every reset the episode's first chunk is followed execute_ticks
+    minus the draw from the seed of that moment (control/controller.py drawn_schedule_shift,
+    as fast mode), the next ones execute_ticks."""
+    short = next(s for s in range(1000) if drawn_schedule_shift(s, 30) == 29)
+    full = next(s for s in range(1000) if drawn_schedule_shift(s, 30) == 0)
+    rig = Rig(ros)
+    start(launch, checkpoint, 'auto_start:=true', 'execute_ticks:=30',
+          'draw_schedule_phase:=true', f'seed:={full}')
+    rig.wait(lambda: rig.arm_stats('accepted') >= 2 and rig.policy('holding') == '',
+             'the node executing', 60)
+    wait_for_service(ros.executor, rig.reset)
+    parameters = ros.node.create_client(SetParameters, '/policy_node/set_parameters')
+    wait_for_service(ros.executor, parameters)
+
+    def replans():
+        """executed_ticks (chunks executed, not holds) from a diagnostics message sent now."""
+        count = len(rig.steps)
+        rig.wait(lambda: len(rig.steps) > count, 'a fresh diagnostics message')
+        return int(rig.policy('executed_ticks'))
+
+    def new_episode(seed):
+        request = SetParameters.Request(parameters=[
+            Parameter('seed', Parameter.Type.INTEGER, seed).to_parameter_msg()])
+        assert call_service(ros.executor, parameters, request).results[0].successful
+        response = call_service(ros.executor, rig.reset, Trigger.Request())
+        assert response.success
+        return response.message
+
+    # Each reset re-plans at its next tick; what follows is the draw's. The reset comes early
+    # in a 3 s chunk, and 1 s after it the count is read: the next chunk is 2 s away unless
+    # the first was followed 1 tick (0.1 s at 10 Hz), then one more came at once.
+    assert new_episode(full) == "new episode: 'follow', first chunk followed 30 ticks"
+    ros.spin_for(0.5)
+    executed = []
+    for seed in (full, short):
+        before = replans()
+        message = new_episode(seed)
+        ros.spin_for(1.0)
+        executed.append(replans() - before)
+    assert message == "new episode: 'follow', first chunk followed 1 ticks"
+    assert executed == [1, 2]
 
 
 @pytest.mark.parametrize('stamp_ns', [0, 1_000_000_000_000])

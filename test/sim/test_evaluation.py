@@ -224,15 +224,12 @@ def test_a_random_schedule_phase_is_drawn_per_episode_from_its_seed(monkeypatch,
         run_episode('spatial', 0, 'expert-chunks', schedule_phase='drifting')
 
 
-@pytest.mark.parametrize('extra', [['--mode', 'ros'], ['--policy', 'expert']])
-def test_a_random_schedule_phase_outside_fast_mode_checkpoints_is_refused(tmp_path, capsys,
-                                                                          extra):
-    command = ['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--schedule-phase',
+def test_a_schedule_phase_for_a_scripted_policy_is_refused(tmp_path, capsys):
+    command = ['eval', '--policy', 'expert', '--task', 'spatial', '--schedule-phase',
                'random', '--json', str(tmp_path / 'r.json'), '--no-progress']
-    assert main(command + extra) == 2
-    assert '--schedule-phase locked|random is for a checkpoint or expert-chunks in --mode ' \
-        "fast (in ros mode the chunk schedule starts with policy_node's first tick)" in \
-        capsys.readouterr().err
+    assert main(command) == 2
+    assert '--schedule-phase is for a checkpoint or expert-chunks (the scripted expert follows ' \
+        'no chunk schedule)' in capsys.readouterr().err
     assert not (tmp_path / 'r.json').exists()
 
 
