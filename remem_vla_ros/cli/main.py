@@ -348,13 +348,13 @@ def _eval(args: argparse.Namespace) -> int:
          'the latency is the real one'),
         ('--frame-age', args.frame_age, lambda v: 0 <= v < 0.1, 'S in [0, 0.1)',
          'the frames are as old as the graph makes them'))
+    follows_chunks = args.policy in ('checkpoint', 'expert-chunks')    # the scripted do not
     for flag, value, valid, allowed, real in emulations:
-        if value is not None and (args.mode == 'ros' or not valid(value)
-                                  or args.policy not in ('checkpoint', 'expert-chunks')):
+        if value is not None and (args.mode == 'ros' or not valid(value) or not follows_chunks):
             print(f'remem-vla eval: {flag} {allowed} is for a checkpoint or expert-chunks in '
                   f'--mode fast (in ros mode {real})', file=sys.stderr)
             return 2
-    if args.schedule_phase is not None and args.policy not in ('checkpoint', 'expert-chunks'):
+    if args.schedule_phase is not None and not follows_chunks:
         print(f'remem-vla eval: --schedule-phase is for a checkpoint or expert-chunks (the '
               f'scripted {args.policy} follows no chunk schedule)', file=sys.stderr)
         return 2
