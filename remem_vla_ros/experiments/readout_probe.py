@@ -353,10 +353,12 @@ def noise_share(ends: np.ndarray) -> float:
 
 
 def _teacher_frames(task: str, seed: int, options: dict[str, str], ticks: int, perturbation,
-                    kinematics, image_size: int, camera_names: tuple[str, ...]
-                    ) -> tuple[np.ndarray, np.ndarray, str]:
+                    kinematics, image_size: int, camera_names: tuple[str, ...],
+                    ahead: int = 0) -> tuple[np.ndarray, np.ndarray, str]:
     """The first ``ticks`` + 1 policy ticks (10 Hz) of one perturbed expert episode: images
-    (T, V, S, S, 3) at the policy's size, states (T, 7) as bag2dataset writes them."""
+    (T, V, S, S, 3) at the policy's size, states (T + ``ahead``, 7) as bag2dataset writes
+    them, ``ahead`` ticks further than the images (the state the demo reached by the end of
+    the chunk planned at the last tick; past the episode's end, its last state)."""
     import torch
 
     from remem_vla_ros.model.heads import resize
@@ -371,10 +373,11 @@ def _teacher_frames(task: str, seed: int, options: dict[str, str], ticks: int, p
 
         def observer(t: float, state, scene) -> None:
             closed = gripper(float(state.positions[6]))
-            if len(states) <= ticks and t + 1e-9 >= len(states) / POLICY_HZ:
-                frames = scene.frames()
-                views = torch.from_numpy(np.stack([frames[c] for c in camera_names]))
-                images.append(resize(views[None], image_size)[0].numpy())
+            if len(states) <= ticks + ahead and t + 1e-9 >= len(states) / POLICY_HZ:
+                if len(images) <= ticks:
+                    frames = scene.frames()
+                    views = torch.from_numpy(np.stack([frames[c] for c in camera_names]))
+                    images.append(resize(views[None], image_size)[0].numpy())
                 states.append(np.append(state.positions[:6], closed))
 
         outcome = run_episode(task, seed, 'expert', options, kinematics=kinematics,
@@ -391,9 +394,10 @@ def _teacher_frames(task: str, seed: int, options: dict[str, str], ticks: int, p
         except TrajectoryRejected:
             if attempt == ATTEMPTS - 1:
                 raise
-    if len(states) <= ticks:
-        raise ValueError(f'decision tick {ticks} is past the episode ({len(states)} ticks, '
+    if len(images) <= ticks:
+        raise ValueError(f'decision tick {ticks} is past the episode ({len(images)} ticks, '
                          f'{outcome.duration_s:.1f} s)')
+    states += [states[-1]] * (ticks + ahead + 1 - len(states))
     instruction = make_episode(task, seed, **options).instruction
     return np.stack(images), np.stack(states).astype(np.float32), instruction
 
@@ -448,7 +452,8 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     for episode_seed, episode_options in tqdm(episodes, desc='expert episodes',
                                               disable=not progress):
         i, s, text = _teacher_frames(task, episode_seed, episode_options, tick, Perturbation(),
-                                     kinematics, config.image_size, config.camera_names)
+                                     kinematics, config.image_size, config.camera_names,
+                                     ahead=config.action_head.chunk_size)
         images.append(i)
         states.append(s)
         instructions.append(text)
@@ -480,6 +485,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
         trace['condition'][i:i + 1], states[i:i + 1, tick],
         torch.Generator().manual_seed(d), steps=runner.ddim_steps)[0, -1, 0])
         for d in range(NOISE_DRAWS)] for i in range(len(episodes))])
+    demo_ends = states[:, tick + config.action_head.chunk_size, 0].numpy()
     target = probed.labels[-1]
     report = {'checkpoint': str(checkpoint), 'task': task, 'options': task_options,
               'tick': tick,
@@ -499,6 +505,12 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                   'noise_share_of_variance': round(noise_share(ends), 3),
                   'by': target,
                   'mean_per_value': {value: round(float(ends[labels[target] == k].mean()), 3)
+                                     for k, value in enumerate(probed.values[-1])},
+                  # Where the fed episodes themselves were by then (action k is the state at
+                  # k + 1): a chunk that turns the right way and stops short of these is
+                  # shrunk towards the other answers (BENCHMARKS.md, forty-fifth attempt).
+                  'demo_per_value': {value: round(float(demo_ends[labels[target] == k].mean()),
+                                                  3)
                                      for k, value in enumerate(probed.values[-1])}}}
     if closed_loop:
         report['closed_loop'] = _closed_loop(runner, task, tick, closed_loop_seed, closed_loop,

@@ -173,7 +173,8 @@ class CheckpointPolicy(_Actor):
     def __init__(self, runner, scene: Scene, duration_s: float,
                  on_tick: Callable[..., None] | None = None,
                  execute_ticks: int | None = None, latency_s: float = 0.0,
-                 pair_by_stamp: bool = True, schedule_phase: str = 'locked') -> None:
+                 pair_by_stamp: bool = True, schedule_phase: str = 'locked',
+                 timeline: Timeline | None = None) -> None:
         from remem_vla_ros.control.controller import (ControllerConfig, PolicyController,
                                                       drawn_schedule_shift)
         self.runner = runner
@@ -200,6 +201,17 @@ class CheckpointPolicy(_Actor):
         self.in_flight: list[tuple[float, str, Any]] = []    # (due, kind, command)
         self.pair_by_stamp = pair_by_stamp
         self.captured: tuple[float, dict[str, np.ndarray], Any] | None = None
+        self.timeline = timeline        # each executed chunk goes in (Timeline.add_plan)
+
+    def _add_plan(self, t: float, chunk: np.ndarray) -> None:
+        """The executed chunk's fingertip path (its joint targets through the arm's kinematics)
+        and gripper plan, on the timeline."""
+        from remem_vla_ros.sim.world import fingertip
+        kinematics = self.scene.kinematics
+        tips = np.array([fingertip(*kinematics.tool0_transform(q)) for q in chunk[:, :6]])
+        closed = (chunk[:, 6] > self.controller.config.gripper_threshold if chunk.shape[1] > 6
+                  else np.zeros(len(chunk), bool))
+        self.timeline.add_plan(t, tips, closed)
 
     def capture(self, t: float, state) -> None:
         """The next tick's frames, taken now, with the arm's ``state`` they show."""
@@ -224,6 +236,7 @@ class CheckpointPolicy(_Actor):
         paired = self.pair_by_stamp and captured_t < t
         seen = shown if paired else state
         gripper = self.gripper_state(float(seen.positions[6]))
+        executed = self.controller.counters['executed']
         result = self.controller.tick(TickInputs(
             now=t, images=frames,
             ages_s={**{n: t - captured_t for n in frames}, 'joint_states': 0.0},
@@ -233,6 +246,8 @@ class CheckpointPolicy(_Actor):
             want_pop=self.on_tick is not None)
         if self.on_tick is not None:
             self.on_tick(t, frames, result, self.runner)
+        if self.timeline is not None and self.controller.counters['executed'] > executed:
+            self._add_plan(t, result.chunk)
         due = t + self.latency_s
         if result.trajectory is not None:
             self.in_flight.append((due, 'trajectory', trajectory_command(result.trajectory)))
@@ -264,7 +279,8 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
     :param command_latency_s: checkpoint policies: each tick's commands reach the arm this
         long after its observation, as policy_node's do after its forward pass in real time
         (0: at the observation, as if the model took no time).
-    :param timeline: record the episode's task states here (sim/timeline.py).
+    :param timeline: record the episode's task states here (sim/timeline.py), and a
+        checkpoint policy's executed chunks (``Timeline.add_plan``).
     :param frame_age_s: checkpoint policies: each tick's frames were captured this long before
         it, as a camera's reach policy_node (0: rendered at the tick).
     :param pair_by_stamp: with ``frame_age_s``, give the model the arm's state of the capture
@@ -297,7 +313,7 @@ def run_episode(task: str, seed: int, policy: str, options: dict[str, Any] | Non
         if policy == 'expert-chunks':
             runner = _ExpertChunks(make_episode(task, seed, **(options or {})), kinematics)
         actor = CheckpointPolicy(runner, scene, duration_s, on_tick, execute_ticks,
-                                 command_latency_s, pair_by_stamp, schedule_phase)
+                                 command_latency_s, pair_by_stamp, schedule_phase, timeline)
     steps = int(actor.duration * CONTROL_HZ)
     # The policy ticks on the first control step at or after each 1/POLICY_HZ: 10 Hz on
     # average, as the memory clock was trained (every 12th step of 125 Hz would be 10.4 Hz).

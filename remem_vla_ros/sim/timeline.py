@@ -5,15 +5,18 @@
 Built from task states (sim/scene.py's ``Scene.state``: what sim_scene_node publishes on
 ``~/task_state``), so a fast-mode episode and a ros-mode one of the same seed compare event by
 event: when the gripper closed and where the tip was, which block it took, where it let go,
-which button it pressed. Why this exists: two modes that agree on the outcome rate can fail
-differently (BENCHMARKS.md fifteenth attempt: in real time the re-grasp at the centre came
-down 3.7 cm beside the block).
+which button it pressed; and in fast mode, where each chunk a checkpoint policy executed was
+heading and where it planned to let go (``Timeline.plans``). Why this exists: two modes that
+agree on the outcome rate can fail differently (BENCHMARKS.md fifteenth attempt: in real time
+the re-grasp at the centre came down 3.7 cm beside the block).
 """
 from __future__ import annotations
 
 import json
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 
 class Timeline:
@@ -25,6 +28,9 @@ class Timeline:
         self.samples: list[dict[str, Any]] = []
         self._next_s = 0.0
         self._last_key = None
+        # The chunks a checkpoint policy executed, where it knows them (fast mode: ``add_plan``;
+        # a ros-mode timeline is built from task states alone and has none).
+        self.plans: list[dict[str, Any]] = []
 
     @staticmethod
     def _key(state: dict[str, Any]):
@@ -38,6 +44,23 @@ class Timeline:
                 'time_s', 'tip', 'gripper_closed', 'blocks', 'press_log', 'touch_log')})
             self._next_s = state['time_s'] + self.period_s
             self._last_key = key
+
+    def add_plan(self, time_s: float, tips: np.ndarray, gripper_closed: np.ndarray) -> None:
+        """A chunk executed from ``time_s``: its fingertip at each step (K, 3) and whether it
+        closes the gripper there (K,). Kept: where it ends and where it plans the gripper to
+        change, the first change only (where a return plans to let go of the block: a chunk
+        that turns the right way and lets go short of the pad shows here, BENCHMARKS.md
+        forty-fifth attempt)."""
+        tips = np.asarray(tips, dtype=float)
+        closed = np.asarray(gripper_closed, dtype=bool)
+        plan: dict[str, Any] = {'time_s': round(float(time_s), 3),
+                                'end_tip': [round(float(v), 4) for v in tips[-1]]}
+        changed = np.flatnonzero(closed[1:] != closed[:-1])
+        if changed.size:
+            k = int(changed[0]) + 1
+            plan['gripper_change'] = {'step': k, 'closes': bool(closed[k]),
+                                      'tip': [round(float(v), 4) for v in tips[k]]}
+        self.plans.append(plan)
 
     def events(self) -> list[dict[str, Any]]:
         """What changed, in order: ``{'time_s', 'event', 'tip'}`` and the block's position for
@@ -64,7 +87,7 @@ class Timeline:
         path.parent.mkdir(parents=True, exist_ok=True)
         events = self.events()
         path.write_text(json.dumps({'title': title, 'events': events,
-                                    'samples': self.samples}) + '\n')
+                                    'samples': self.samples, 'plans': self.plans}) + '\n')
         self.plot(path.with_suffix('.png'), title, events)
 
     def plot(self, path: Path, title: str, events: list[dict[str, Any]]) -> None:
@@ -82,6 +105,15 @@ class Timeline:
         for name in self.samples[0]['blocks'] if self.samples else ():
             plane.plot(t, [s['blocks'][name][1] for s in self.samples], ':',
                        label=f'{name} y')
+        if self.plans:      # where each executed chunk was heading, at its start
+            plane.plot([p['time_s'] for p in self.plans],
+                       [p['end_tip'][1] for p in self.plans], '.', color='tab:orange',
+                       label="chunk's end y")
+            lets_go = [p for p in self.plans
+                       if not p.get('gripper_change', {'closes': True})['closes']]
+            plane.plot([p['time_s'] for p in lets_go],
+                       [p['gripper_change']['tip'][1] for p in lets_go], 'x',
+                       color='tab:red', label='planned release y')
         plane.set_ylabel('m')
         plane.legend(loc='upper right', fontsize=7)
         height.plot(t, [p[2] for p in tip], color='k', label='tip z')

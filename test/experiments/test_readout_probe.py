@@ -77,6 +77,10 @@ def test_at_the_first_tick_only_what_sees_the_image_names_the_pad(tmp_path, caps
     assert chunk['noise_draws'] == 4 and 0.0 <= chunk['noise_share_of_variance'] <= 1.0
     assert chunk['by'] == 'start_pad'
     assert set(chunk['mean_per_value']) == {'left', 'middle', 'right'}
+    # The fed demos' own joint 0 a chunk (3 s) later: each has turned to its pad (at tick 0
+    # they are all at HOME, so a read one chunk too soon would give three equal values).
+    demo = chunk['demo_per_value']
+    assert demo['left'] > demo['middle'] + 0.2 > demo['right'] + 0.4
 
 
 def test_a_tick_past_the_episode_is_a_clear_error(tmp_path, capsys):
@@ -314,9 +318,9 @@ def test_task_options_reach_every_probe_episode_teacher_forced_and_closed_loop(t
     played = {'teacher': [], 'closed': []}
     teacher_frames, run_episode = readout._teacher_frames, evaluation.run_episode
 
-    def teacher(task, seed, options, *args):
+    def teacher(task, seed, options, *args, **kwargs):
         played['teacher'].append(dict(options))
-        return teacher_frames(task, seed, options, *args)
+        return teacher_frames(task, seed, options, *args, **kwargs)
 
     def closed(task, seed, policy, options=None, **kwargs):
         if policy == 'checkpoint':          # the teacher-forced frames are the expert's

@@ -52,3 +52,31 @@ def test_eval_writes_a_timeline_per_episode(tmp_path, capsys):
     assert press['tip'][:2] == pytest.approx(BUTTON_XY, abs=0.03)
     assert record['events'][-1]['block'] == pytest.approx(PAD_XY['right'], abs=0.035)
     assert (out / 'spatial_0.png').stat().st_size > 0
+
+
+def test_a_plan_keeps_where_the_chunk_ends_and_where_it_first_moves_the_gripper():
+    timeline = Timeline()
+    tips = [(0.5, 0.01 * k, 0.1) for k in range(6)]
+    timeline.add_plan(1.5, tips, [True, True, True, False, False, True])
+    timeline.add_plan(3.0, tips, [False] * 6)
+    opens, holds = timeline.plans
+    assert opens == {'time_s': 1.5, 'end_tip': [0.5, 0.05, 0.1],
+                     'gripper_change': {'step': 3, 'closes': False, 'tip': [0.5, 0.03, 0.1]}}
+    assert holds == {'time_s': 3.0, 'end_tip': [0.5, 0.05, 0.1]}
+
+
+def test_a_chunk_policy_s_timeline_has_its_executed_chunks(tmp_path):
+    """The expert's own chunks, followed 15 ticks each: a plan every 1.5 s, and the one that
+    lets go of the block on its way back plans that release over the right pad."""
+    out = tmp_path / 'timelines'
+    assert main(['eval', '--policy', 'expert-chunks', '--task', 'spatial', '--episodes', '1',
+                 '--task-option', 'start_pad=right', '--timeline', str(out),
+                 '--execute-ticks', '15', '--no-progress']) == 0
+    record = json.loads((out / 'spatial_0.json').read_text())
+    assert record['title'] == 'spatial seed 0 (fast): success'
+    times = [p['time_s'] for p in record['plans']]
+    assert times[:3] == pytest.approx([0.0, 1.5, 3.0], abs=0.01)
+    releases = [p for p in record['plans']
+                if 'gripper_change' in p and not p['gripper_change']['closes']]
+    assert releases[-1]['gripper_change']['tip'][:2] == pytest.approx(PAD_XY['right'],
+                                                                     abs=0.01)
