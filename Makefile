@@ -111,10 +111,12 @@ $(STAMP): setup.py
 	$(PY) -m pip install --quiet --disable-pip-version-check --use-pep517 -e '.[ros-pypi,test]'
 	touch $@
 
-# The closed-loop memory demo through the real ROS graph, with the four committed checkpoints:
-# spatial memory (tiny-memory-dual), visual memory (tiny-memory-visual, trained with the block
-# order fixed; its RECIPE.md), sequential memory (tiny-memory-sequential) and sequential with
-# 2 s rests, where it takes both memory levels (tiny-memory-sequential-pause2).
+# The closed-loop memory demo through the real ROS graph, with four committed checkpoints:
+# spatial memory (tiny-memory-spatial, made by `make ablation-spatial`), visual memory
+# (tiny-memory-visual, trained with the block order fixed; its RECIPE.md), sequential memory
+# (tiny-memory-sequential) and sequential with 2 s rests, where it takes both memory levels
+# (tiny-memory-sequential-pause2). tiny-memory-dual, the spatial one before, stays for
+# `make ablation`, which trains on its frozen backbone.
 demo: $(STAMP)
 	$(VENV)/bin/remem-vla demo --out demo/spatial
 	$(VENV)/bin/remem-vla demo --checkpoint checkpoints/tiny-memory-visual --tasks visual \

@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """``make demo`` / ``remem-vla demo``: the closed loop through the real ROS graph, a few episodes
 per memory task, with a small committed checkpoint (checkpoints/, see its RECIPE.md). Its
-defaults are tiny-memory-dual's: three episodes of the spatial task, the one it was trained on;
-``make demo`` then runs tiny-memory-visual on the visual task with its fixed block order,
+defaults are tiny-memory-spatial's: three episodes of the spatial task, the one it was trained
+on; ``make demo`` then runs tiny-memory-visual on the visual task with its fixed block order,
 tiny-memory-sequential on the sequential task and tiny-memory-sequential-pause2 on it with 2 s
 rests.
 
@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-DEFAULT_CHECKPOINT = 'checkpoints/tiny-memory-dual'
+DEFAULT_CHECKPOINT = 'checkpoints/tiny-memory-spatial'
 # How the committed checkpoint is demoed: the tasks it was trained on and the execute_ticks it
 # was evaluated with (its RECIPE.md). Another checkpoint takes --tasks and --execute-ticks.
 DEFAULT_TASKS = ('spatial',)

@@ -30,9 +30,9 @@ def test_the_committed_checkpoint_drives_the_simulated_robot():
 
 
 def test_the_committed_checkpoint_remembers_what_it_saw():
-    """It runs on the pretrained backbone: six ticks into a spatial episode its frame memory
-    differs between the left and right start pads by 18 % of its norm (the seeded-backbone
-    checkpoint it replaced: 0.1 %, a fixed point whatever it saw)."""
+    """It runs on a pretrained backbone: six ticks into a spatial episode its frame memory
+    differs between the left and right start pads by 29 % of its norm (tiny-memory-dual: 18 %;
+    the seeded-backbone checkpoint before it: 0.1 %, a fixed point whatever it saw)."""
     memories = []
     for pad in ('left', 'right'):
         runner = PolicyRunner(ROOT / DEFAULT_CHECKPOINT)
@@ -48,9 +48,10 @@ def test_the_committed_checkpoint_remembers_what_it_saw():
 def test_the_committed_checkpoint_heads_for_the_block_on_every_pad():
     """From each start pad's first frame as the simulator renders it (what closed loop reads)
     its first chunk heads for that pad: joint 0 at the chunk's end within 0.05 rad of the
-    expert's (the pads are 0.34-0.36 rad apart there). The checkpoint it replaced, trained on
-    JPEG frames, ended the middle pad's chunk 0.094 rad off, toward the right pad, and failed
-    the first pick in 11 of 30 episodes (BENCHMARKS.md, tenth and eleventh attempts)."""
+    expert's (the pads are 0.34-0.36 rad apart there; this checkpoint: within 0.008). A
+    checkpoint trained on JPEG frames ended the middle pad's chunk 0.094 rad off, toward the
+    right pad, and failed the first pick in 11 of 30 episodes (BENCHMARKS.md, tenth and
+    eleventh attempts)."""
     from remem_vla_ros.experiments.pad_probe import expert_joint0
 
     runner = PolicyRunner(ROOT / DEFAULT_CHECKPOINT)
@@ -61,6 +62,22 @@ def test_the_committed_checkpoint_heads_for_the_block_on_every_pad():
         chunk = runner.infer(scene.frames(), np.append(HOME, 0.0)).chunk
         expert = expert_joint0(100_000, pad, end / runner.info.fps)
         assert abs(chunk[end, 0] - expert) < 0.05, (pad, chunk[end, 0], expert)
+
+
+def test_the_committed_checkpoint_puts_the_block_back_on_each_pad():
+    """Three closed-loop fast-mode episodes, one per start pad (middle, right, left at seeds
+    100039-100041), the chunk schedule locked as `make demo` runs it: each is won, so the
+    start pad crossed the task in memory. Its rate is 57 % locked over 60 seeds (63 % with the
+    phase drawn; its RECIPE.md): these are its first three consecutive wins that cover every
+    pad, a check that the checkpoint and the closed loop still reproduce its evaluation."""
+    from remem_vla_ros.sim.evaluation import evaluate
+    from remem_vla_ros.sim.tasks import make_episode
+    assert [make_episode('spatial', seed).info['start_pad']
+            for seed in range(100_039, 100_042)] == ['middle', 'right', 'left']
+    result = evaluate('spatial', 3, 'checkpoint', seed=100_039,
+                      checkpoint=str(ROOT / DEFAULT_CHECKPOINT), progress=False,
+                      execute_ticks=15, ddim_steps=5)
+    assert result['success_rate'] == 1.0, [o['cause'] for o in result['outcomes']]
 
 
 VISUAL_CHECKPOINT = ROOT / 'checkpoints' / 'tiny-memory-visual'
