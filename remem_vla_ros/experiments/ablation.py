@@ -454,7 +454,11 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     if jobs > 1 and len(variants) > 1:
         per_variant = _variants_side_by_side(min(jobs, len(variants)), variants, arguments)
     else:
-        per_variant = {v: _variant(variant=v, progress=progress, **arguments)
+        # In this process, a variant still gets the share of the cores --jobs gives it: with
+        # --jobs 2 and one variant named, beside another job, a training on torch's default 2
+        # threads took 3.2 s a step against 0.2 s on one (BENCHMARKS.md, forty-fifth attempt).
+        threads = max(1, _cores() // jobs) if jobs > 1 else None
+        per_variant = {v: _variant(variant=v, progress=progress, threads=threads, **arguments)
                        for v in variants}
     timings = {v: seconds for v, (seconds, _) in per_variant.items()}
     results['fast'] = {v: per_task for v, (_, per_task) in per_variant.items()}

@@ -100,6 +100,18 @@ def test_variants_side_by_side_train_and_evaluate_each_in_its_own_process(tmp_pa
         assert done['torch_threads'] == threads
         assert summary['results']['fast'][variant]['visual']['episodes'] == 1
     assert '| dual |' in (tmp_path / 'x/table.md').read_text()
+    # One variant named with --jobs 2 trains in this process, on the same share of the cores,
+    # whatever this process's torch was set to before.
+    import torch
+    before = torch.get_num_threads()
+    one = [*args[:args.index('dual')], 'dual-no-pop', *args[args.index('none') + 1:]]
+    try:
+        torch.set_num_threads(threads + 1)
+        assert main(one) == 0
+    finally:
+        torch.set_num_threads(before)
+    done = json.loads((tmp_path / 'x/runs/dual-no-pop/done.json').read_text())
+    assert done['torch_threads'] == threads
 
 
 def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monkeypatch):
