@@ -45,19 +45,22 @@ class Timeline:
             self._next_s = state['time_s'] + self.period_s
             self._last_key = key
 
-    def add_plan(self, time_s: float, tips: np.ndarray, gripper_closed: np.ndarray) -> None:
+    def add_plan(self, time_s: float, tips: np.ndarray, gripper_closed: np.ndarray,
+                 closed_before: bool | None = None) -> None:
         """A chunk executed from ``time_s``: its fingertip at each step (K, 3) and whether it
-        closes the gripper there (K,). Kept: where it ends and where it plans the gripper to
-        change, the first change only (where a return plans to let go of the block: a chunk
-        that turns the right way and lets go short of the pad shows here, BENCHMARKS.md
-        forty-fifth attempt)."""
+        closes the gripper there (K,); ``closed_before``, the gripper's state it was planned
+        from (None: unknown, a change at step 0 is not seen). Kept: where it ends and where
+        it plans the gripper to change, the first change only (where a return plans to let go
+        of the block: a chunk that turns the right way and lets go short of the pad shows
+        here, BENCHMARKS.md forty-fifth attempt)."""
         tips = np.asarray(tips, dtype=float)
         closed = np.asarray(gripper_closed, dtype=bool)
         plan: dict[str, Any] = {'time_s': round(float(time_s), 3),
                                 'end_tip': [round(float(v), 4) for v in tips[-1]]}
-        changed = np.flatnonzero(closed[1:] != closed[:-1])
+        before = closed[:1] if closed_before is None else np.array([closed_before])
+        changed = np.flatnonzero(closed != np.concatenate([before, closed[:-1]]))
         if changed.size:
-            k = int(changed[0]) + 1
+            k = int(changed[0])
             plan['gripper_change'] = {'step': k, 'closes': bool(closed[k]),
                                       'tip': [round(float(v), 4) for v in tips[k]]}
         self.plans.append(plan)

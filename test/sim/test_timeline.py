@@ -59,10 +59,15 @@ def test_a_plan_keeps_where_the_chunk_ends_and_where_it_first_moves_the_gripper(
     tips = [(0.5, 0.01 * k, 0.1) for k in range(6)]
     timeline.add_plan(1.5, tips, [True, True, True, False, False, True])
     timeline.add_plan(3.0, tips, [False] * 6)
-    opens, holds = timeline.plans
+    # Planned with the gripper closed, a chunk open from its first step lets go there.
+    timeline.add_plan(4.5, tips, [False] * 6, closed_before=True)
+    timeline.add_plan(6.0, tips, [False] * 6, closed_before=False)
+    opens, holds, at_once, stays_open = timeline.plans
     assert opens == {'time_s': 1.5, 'end_tip': [0.5, 0.05, 0.1],
                      'gripper_change': {'step': 3, 'closes': False, 'tip': [0.5, 0.03, 0.1]}}
     assert holds == {'time_s': 3.0, 'end_tip': [0.5, 0.05, 0.1]}
+    assert at_once['gripper_change'] == {'step': 0, 'closes': False, 'tip': [0.5, 0.0, 0.1]}
+    assert 'gripper_change' not in stays_open
 
 
 def test_a_chunk_policy_s_timeline_has_its_executed_chunks(tmp_path):
