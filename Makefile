@@ -92,10 +92,14 @@ ABLATION_EPISODIC_ARGS ?= --tasks episodic --variants $(EPISODIC_VARIANTS) --job
 # attempt"): its own 128-wide backbone pretrained by the ablation with the fade-in and the text
 # objective, 100 balanced demos, each evaluation episode's chunk schedule at a drawn phase. The
 # rows of ABLATION_ARGS above are the older recipe (the 64-wide `pt1`, 40 demos, locked phase).
-# SPATIAL_VARIANTS picks the rows; variants already in runs/ablation-spatial are not retrained.
+# SPATIAL_VARIANTS picks the rows; variants already in the run's directory are not retrained.
+# SPATIAL_STEPS: 24,000 trained checkpoints/tiny-memory-spatial (93 % with the phase drawn;
+# "forty-fifth attempt"); the forty-fourth attempt's rows are SPATIAL_STEPS=16000 (dual 63 %).
+# (The later --steps overrides ABLATION_ONE_TASK's.)
 SPATIAL_VARIANTS ?= dual none
+SPATIAL_STEPS ?= 24000
 ABLATION_SPATIAL_ARGS ?= --tasks spatial --variants $(SPATIAL_VARIANTS) --jobs 2 \
-	$(ABLATION_ONE_TASK) --backbone-steps 3000 --schedule-phase random \
+	$(ABLATION_ONE_TASK) --steps $(SPATIAL_STEPS) --backbone-steps 3000 --schedule-phase random \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
 
@@ -148,7 +152,8 @@ ablation-episodic: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation-episodic $(ABLATION_EPISODIC_ARGS)
 
 ablation-spatial: $(STAMP)
-	$(VENV)/bin/remem-vla ablation --out runs/ablation-spatial $(ABLATION_SPATIAL_ARGS)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-spatial-$(SPATIAL_STEPS) \
+		$(ABLATION_SPATIAL_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test

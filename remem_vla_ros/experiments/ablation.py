@@ -218,6 +218,11 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
     from remem_vla_ros.cli.train import main as train_main
     run = out / 'runs' / variant
     if _stage(run):
+        trained = json.loads((run / 'done.json').read_text()).get('steps')
+        if trained is not None and trained != steps:
+            # Reused, it would be reported as a run of the steps asked.
+            raise ValueError(f'{run} was trained for {trained} steps, not {steps}: give '
+                             f'another --out, or the same --steps')
         return run
     start = time.monotonic()
     args = [*TRAIN_RECIPE, f'dataset={dataset}', f'out={run}', f'steps={steps}',

@@ -54,6 +54,12 @@ def test_the_ablation_runs_from_nothing_and_resumes(tmp_path, capsys):
     before = (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns
     assert main(args) == 0
     assert (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns == before
+    # Nor is a variant trained for other steps taken for one of the steps asked.
+    more = list(args)
+    more[more.index('--steps') + 1] = str(int(more[more.index('--steps') + 1]) + 1)
+    assert main(more) == 1
+    assert 'was trained for' in capsys.readouterr().err
+    assert (tmp_path / 'x/runs/dual/done.json').stat().st_mtime_ns == before
     # The same directory with JPEG or consecutive seeds asked for is refused, not mixed.
     jpeg = [a for a in args if a not in ('--image-format', 'png')]
     assert main(jpeg) == 1

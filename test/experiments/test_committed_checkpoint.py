@@ -67,9 +67,8 @@ def test_the_committed_checkpoint_heads_for_the_block_on_every_pad():
 def test_the_committed_checkpoint_puts_the_block_back_on_each_pad():
     """Three closed-loop fast-mode episodes, one per start pad (middle, right, left at seeds
     100039-100041), the chunk schedule locked as `make demo` runs it: each is won, so the
-    start pad crossed the task in memory. Its rate is 57 % locked over 60 seeds (63 % with the
-    phase drawn; its RECIPE.md): these are its first three consecutive wins that cover every
-    pad, a check that the checkpoint and the closed loop still reproduce its evaluation."""
+    start pad crossed the task in memory (its RECIPE.md: 59 of 60 locked, 56 of 60 with the
+    phase drawn; the same run at 16,000 steps won 34 of 60 locked, these three among them)."""
     from remem_vla_ros.sim.evaluation import evaluate
     from remem_vla_ros.sim.tasks import make_episode
     assert [make_episode('spatial', seed).info['start_pad']
