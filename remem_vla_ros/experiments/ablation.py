@@ -378,7 +378,7 @@ def _variants_side_by_side(jobs: int, variants: list[str], arguments: dict[str, 
     import multiprocessing
     from concurrent.futures import as_completed, ProcessPoolExecutor
 
-    threads = max(1, _cores() // jobs)
+    threads = _variant_threads(jobs)
     done: dict[str, tuple[float, dict[str, dict]]] = {}
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn')) as pool:
         futures = {pool.submit(_variant, variant=v, progress=False, threads=threads,
@@ -462,7 +462,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         # In this process, a variant still gets the share of the cores --jobs gives it: with
         # --jobs 2 and one variant named, beside another job, a training on torch's default 2
         # threads took 3.2 s a step against 0.2 s on one (BENCHMARKS.md, forty-fifth attempt).
-        threads = max(1, _cores() // jobs) if jobs > 1 else None
+        threads = _variant_threads(jobs) if jobs > 1 else None
         per_variant = {v: _variant(variant=v, progress=progress, threads=threads, **arguments)
                        for v in variants}
     timings = {v: seconds for v, (seconds, _) in per_variant.items()}
@@ -492,6 +492,11 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     (out / 'table.md').write_text(text + '\n')
     plot(results['fast'], tasks, out / 'ablation.png', task_options)
     return summary
+
+
+def _variant_threads(jobs: int) -> int:
+    """Torch threads for a variant trained and evaluated beside ``jobs`` - 1 others."""
+    return max(1, _cores() // jobs)
 
 
 def _cores() -> int:
