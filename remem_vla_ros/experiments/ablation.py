@@ -14,7 +14,10 @@
    the total number of memory queries is the preset's in every variant);
 4. evaluation: closed loop in fast mode on seeds no demo used, per variant and task; and a
    subset in ros mode (the real processes) for the first variant;
-5. OUT/results.json, OUT/table.md (the table for BENCHMARKS.md) and OUT/ablation.png.
+5. OUT/results.json, OUT/table.md (the table for BENCHMARKS.md) and OUT/ablation.png, with
+   this call's variants and, after them, those earlier calls left in OUT that were trained
+   for the same steps and evaluated with the same settings (results.json's
+   ``earlier_variants``).
 
 Every stage skips what a previous run of the same OUT already finished, so an interrupted run
 resumes where it stopped. With ``jobs`` > 1, stages 3 and 4 (fast mode) run that many
@@ -249,12 +252,8 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
     options = options or {}
     if path.is_file():
         done = json.loads(path.read_text())
-        asked = {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps, 'options': options,
-                 'schedule_phase': schedule_phase}
-        # An evaluation from before results named their options (their schedule phase) had
-        # none (a locked one).
-        missing = {'options': {}, 'schedule_phase': 'locked'}
-        given = {k: done.get(k, missing.get(k)) for k in asked}
+        asked = _evaluation_settings(execute_ticks, ddim_steps, options, schedule_phase)
+        given = _evaluated_with(done)
         if given != asked:
             raise ValueError(f'{path} was evaluated with {given}, not {asked}: give another '
                              '--out or remove it')
@@ -274,6 +273,58 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=2) + '\n')
     return result
+
+
+def _evaluation_settings(execute_ticks: int | None, ddim_steps: int | None,
+                         options: dict[str, Any] | None, schedule_phase: str
+                         ) -> dict[str, Any]:
+    """What makes two evaluations of one checkpoint comparable."""
+    return {'execute_ticks': execute_ticks, 'ddim_steps': ddim_steps, 'options': options or {},
+            'schedule_phase': schedule_phase}
+
+
+def _evaluated_with(result: dict[str, Any]) -> dict[str, Any]:
+    """The settings an evaluation's JSON records; one from before results named their options
+    (their schedule phase) had none (a locked one)."""
+    return _evaluation_settings(result.get('execute_ticks'), result.get('ddim_steps'),
+                                result.get('options', {}), result.get('schedule_phase', 'locked'))
+
+
+def earlier_variants(out: Path, variants: Sequence[str], steps: int, tasks: Sequence[str],
+                     mode: str, settings: dict[str, dict[str, Any]]
+                     ) -> tuple[dict[str, dict[str, dict]], dict[str, str]]:
+    """Variants an earlier call trained and evaluated in ``out`` that this one did not name,
+    so that the table holds every row the directory has (a call naming one more variant
+    wrote a table of that one alone). Only comparable rows: trained for ``steps``, and per
+    task evaluated with ``settings[task]`` (_evaluation_settings).
+
+    :return: their results per task, in VARIANTS' order, and why each other one found was
+        left out."""
+    found: dict[str, dict[str, dict]] = {}
+    left_out: dict[str, str] = {}
+    for variant in VARIANTS:
+        run_dir = out / 'runs' / variant
+        if variant in variants or not _stage(run_dir):
+            continue
+        trained = json.loads((run_dir / 'done.json').read_text()).get('steps')
+        if trained != steps:
+            left_out[variant] = f'trained for {trained} steps, not {steps}'
+            continue
+        per_task, other = {}, []
+        for task in tasks:
+            path = out / 'eval' / mode / variant / f'{task}.json'
+            if not path.is_file():
+                continue
+            result = json.loads(path.read_text())
+            if _evaluated_with(result) == settings[task]:
+                per_task[task] = result
+            else:
+                other.append(task)
+        if per_task:
+            found[variant] = per_task
+        elif other:
+            left_out[variant] = f'evaluated with other settings on {", ".join(other)}'
+    return found, left_out
 
 
 def _heading(task: str, task_options: dict[str, dict[str, Any]] | None) -> str:
@@ -474,7 +525,21 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
                                                    ddim_steps, task_options.get(t),
                                                    schedule_phase)
                                        for t in tasks}
-    summary = {'tasks': tasks, 'variants': variants, 'demos_per_task': demos, 'steps': steps,
+    # The rows earlier calls left in this directory join the table (after this call's).
+    settings = {t: _evaluation_settings(execute_ticks, ddim_steps, task_options.get(t),
+                                        schedule_phase) for t in tasks}
+    earlier: dict[str, list[str]] = {}
+    for mode in ('fast', 'ros'):
+        found, left_out = earlier_variants(out, variants, steps, tasks, mode, settings)
+        results[mode].update(found)
+        earlier[mode] = list(found)
+        for variant, why in left_out.items():
+            print(f'ablation: {variant} ({mode}) is not in the table: {why}', flush=True)
+    for variant in earlier['fast'] + earlier['ros']:
+        timings.setdefault(variant, json.loads(
+            (out / 'runs' / variant / 'done.json').read_text()).get('seconds'))
+    summary = {'tasks': tasks, 'variants': variants, 'earlier_variants': earlier,
+               'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'pretrain_options': pretrain_options,
                'execute_ticks': execute_ticks,
                'ddim_steps': ddim_steps, 'schedule_phase': schedule_phase,

@@ -118,6 +118,32 @@ def test_variants_side_by_side_train_and_evaluate_each_in_its_own_process(tmp_pa
         torch.set_num_threads(before)
     done = json.loads((tmp_path / 'x/runs/dual-no-pop/done.json').read_text())
     assert done['torch_threads'] == threads
+    # The rows the first call left join this call's table, after its own; its results.json
+    # says which they are.
+    summary = json.loads((tmp_path / 'x/results.json').read_text())
+    assert list(summary['results']['fast']) == ['dual-no-pop', 'dual', 'none']
+    assert summary['earlier_variants'] == {'fast': ['dual', 'none'], 'ros': []}
+    assert summary['variants'] == ['dual-no-pop'] and set(summary['train_seconds']) == {
+        'dual-no-pop', 'dual', 'none'}
+    table = (tmp_path / 'x/table.md').read_text()
+    assert all(f'| {v} |' in table for v in ('dual-no-pop', 'dual', 'none'))
+    capsys.readouterr()
+    # Rows trained for other steps, or evaluated otherwise, are not put beside this call's.
+    longer = [*one[:one.index('dual-no-pop')], 'chunk', *one[one.index('dual-no-pop') + 1:]]
+    longer[longer.index('--steps') + 1] = '3'
+    assert main(longer) == 0
+    assert 'ablation: dual (fast) is not in the table: trained for 2 steps, not 3' in \
+        capsys.readouterr().out
+    summary = json.loads((tmp_path / 'x/results.json').read_text())
+    assert list(summary['results']['fast']) == ['chunk']
+    assert '| dual |' not in (tmp_path / 'x/table.md').read_text()
+    other_ddim = [*one[:one.index('dual-no-pop')], 'frame', *one[one.index('dual-no-pop') + 1:]]
+    other_ddim[other_ddim.index('--ddim-steps') + 1] = '2'
+    assert main(other_ddim) == 0
+    assert 'ablation: none (fast) is not in the table: evaluated with other settings on ' \
+        'visual' in capsys.readouterr().out
+    assert list(json.loads((tmp_path / 'x/results.json').read_text())['results']['fast']) == [
+        'frame']
 
 
 def test_balanced_demos_take_the_seeds_in_turns_over_the_answers(tmp_path, monkeypatch):
