@@ -98,13 +98,28 @@ ABLATION_EPISODIC_ARGS ?= --tasks episodic --variants $(EPISODIC_VARIANTS) --job
 # (The later --steps overrides ABLATION_ONE_TASK's.)
 SPATIAL_VARIANTS ?= dual none
 SPATIAL_STEPS ?= 24000
-ABLATION_SPATIAL_ARGS ?= --tasks spatial --variants $(SPATIAL_VARIANTS) --jobs 2 \
-	$(ABLATION_ONE_TASK) --steps $(SPATIAL_STEPS) --backbone-steps 3000 --schedule-phase random \
+ABLATION_OWN_BACKBONE := --backbone-steps 3000 --schedule-phase random \
 	--train-option model.backbone.width=128 --train-option model.memory.width=128 \
 	$(ABLATION_RECIPE)
+ABLATION_SPATIAL_ARGS ?= --tasks spatial --variants $(SPATIAL_VARIANTS) --jobs 2 \
+	$(ABLATION_ONE_TASK) --steps $(SPATIAL_STEPS) $(ABLATION_OWN_BACKBONE)
+
+# Spatial's 24,000-step recipe on the visual task with the block order drawn per episode (the
+# lookup no earlier backbone learnt, twenty-second to twenty-ninth attempts) and on long_horizon
+# with the order fixed ("forty-sixth attempt"): each its own backbone and 100 balanced demos;
+# one dual run each is about 90 min beside another training. *_VARIANTS pick the rows; variants
+# already in the run's directory are not retrained, and the table keeps their rows.
+VISUAL_DRAWN_VARIANTS ?= dual
+ABLATION_VISUAL_DRAWN_ARGS ?= --tasks visual --variants $(VISUAL_DRAWN_VARIANTS) --jobs 2 \
+	$(ABLATION_ONE_TASK) --steps 24000 $(ABLATION_OWN_BACKBONE)
+LONG_HORIZON_VARIANTS ?= dual
+ABLATION_LONG_HORIZON_ARGS ?= --tasks long_horizon \
+	--task-option long_horizon:order=red,green,yellow --variants $(LONG_HORIZON_VARIANTS) \
+	--jobs 2 $(ABLATION_ONE_TASK) --steps 24000 $(ABLATION_OWN_BACKBONE)
 
 .PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential ablation-sequential-pause \
-	ablation-episodic ablation-spatial test bench bench-model bench-bag2dataset bench-gpu docs clean
+	ablation-episodic ablation-spatial ablation-visual-drawn ablation-long-horizon test bench \
+	bench-model bench-bag2dataset bench-gpu docs clean
 
 venv: $(STAMP)
 
@@ -154,6 +169,13 @@ ablation-episodic: $(STAMP)
 ablation-spatial: $(STAMP)
 	$(VENV)/bin/remem-vla ablation --out runs/ablation-spatial-$(SPATIAL_STEPS) \
 		$(ABLATION_SPATIAL_ARGS)
+
+ablation-visual-drawn: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-visual-drawn-24000 \
+		$(ABLATION_VISUAL_DRAWN_ARGS)
+
+ablation-long-horizon: $(STAMP)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-long-24000 $(ABLATION_LONG_HORIZON_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test
