@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from remem_vla_ros.control.controller import ControllerConfig
 from remem_vla_ros.ros.sim_graph import SimGraph, STREAM_HZ
 from remem_vla_ros.sim.evaluation import (check_schedule_phase, episode_duration, Outcome,
                                           summarize, TAIL_S, write_timeline)
@@ -135,6 +136,11 @@ def evaluate_ros(task: str, episodes: int, policy: str, seed: int = 0,
             timeline = Timeline()
             for state in list(graph.states):
                 timeline.add(state)
+            # Where each executed chunk was heading, as policy_node's gripper reads it.
+            threshold = graph.policy_parameters.get('gripper.command_threshold',
+                                                    ControllerConfig.gripper_threshold)
+            for time_s, chunk, closed_before in list(graph.executed_chunks):
+                timeline.add_chunk(time_s, chunk, kinematics, threshold, closed_before)
             write_timeline(timeline, timelines, task, outcomes[-1], 'ros')
         if film is not None:
             film.write(Path(strips) / f'{task}_{episode_seed}.png',

@@ -8,8 +8,10 @@ Interface:
 - publishes ``/scaled_joint_trajectory_controller/joint_trajectory`` (JointTrajectory, zero
   stamp or, with smoothing.stamp_trajectories, its planned start; all six joints, ends at
   rest), the gripper command (Float64MultiArray, on change),
-  /diagnostics, ``~/action_chunk`` (the raw chunk, Float64MultiArray K x 7) and
-  ``~/past_frame_prediction`` (the POP image, computed only while someone subscribes);
+  /diagnostics, ``~/action_chunk`` (every tick's raw chunk, Float64MultiArray K x 7),
+  ``~/executed_chunk`` (the same, only for a chunk the tick executed: the trajectory was made
+  from it) and ``~/past_frame_prediction`` (the POP image, computed only while someone
+  subscribes);
 - serves ``~/reset_episode`` (std_srvs/Trigger) and ``~/enable`` (std_srvs/SetBool);
 - with ``intervention_topic`` set, publishes there who drives (std_msgs/Bool, True while
   disabled: the operator), for HG-DAgger recordings bag2dataset reads.
@@ -383,6 +385,8 @@ class PolicyNode(Node):
         self.gripper_pub = self.create_publisher(Float64MultiArray,
                                                  values['gripper.command_topic'], 10)
         self.chunk_pub = self.create_publisher(Float64MultiArray, '~/action_chunk', 10)
+        self.executed_chunk_pub = self.create_publisher(Float64MultiArray, '~/executed_chunk',
+                                                        10)
         self.pop_pub = self.create_publisher(Image, '~/past_frame_prediction', 10)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.intervention_pub = self.create_publisher(
@@ -545,7 +549,10 @@ class PolicyNode(Node):
         if result.gripper is not None:
             self.gripper_pub.publish(Float64MultiArray(data=[result.gripper]))
         if result.chunk is not None:
-            self.chunk_pub.publish(_chunk_msg(result.chunk))
+            chunk = _chunk_msg(result.chunk)
+            self.chunk_pub.publish(chunk)
+            if result.trajectory is not None and result.hold is None:     # not a brake
+                self.executed_chunk_pub.publish(chunk)
         if result.pop is not None:
             self.pop_pub.publish(_image_msg(result.pop, self.get_clock().now().to_msg()))
         if result.hold != self.last_hold:

@@ -16,6 +16,7 @@ import time
 from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -60,6 +61,8 @@ class SimGraph:
         self.newest_episode = -1                # the highest episode_number seen
         self.episode_floor = 0                  # states of lower numbers are dropped
         self.chunks = 0
+        # The current episode's executed chunks: (scene time, chunk K x 7, gripper closed).
+        self.executed_chunks: list[tuple[float, np.ndarray, bool]] = []
         self.policy_diagnostics: dict[str, str] = {}    # policy_node's latest /diagnostics
         self.arm_diagnostics: dict[str, str] = {}       # and mock_arm_node's
         self._stack = ExitStack()
@@ -108,6 +111,8 @@ class SimGraph:
                                                             '/policy_node/set_parameters')
             node.create_subscription(Float64MultiArray, '/policy_node/action_chunk',
                                      self._on_chunk, 10)
+            node.create_subscription(Float64MultiArray, '/policy_node/executed_chunk',
+                                     self._on_executed_chunk, 10)
             node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
             clients += [self.policy_reset, self.policy_enable,
                         self.policy_set_parameters]
@@ -138,9 +143,20 @@ class SimGraph:
         after the scene's own first one, 0, which this graph never starts)."""
         self.episode_floor = max(self.newest_episode + 1, 1)
         self.states.clear()
+        self.executed_chunks.clear()
 
     def _on_chunk(self, msg: Float64MultiArray) -> None:
         self.chunks += 1
+
+    def _on_executed_chunk(self, msg: Float64MultiArray) -> None:
+        """A chunk policy_node executed, at the scene's time and gripper of the newest task
+        state (the message has no stamp; states come 30 a second): the timeline's plans."""
+        if not self.states:               # before this episode's first state: the last one's
+            return
+        steps, width = (d.size for d in msg.layout.dim)
+        state = self.states[-1]
+        self.executed_chunks.append((state['time_s'], np.asarray(msg.data).reshape(steps, width),
+                                     bool(state['gripper_closed'])))
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:

@@ -201,18 +201,7 @@ class CheckpointPolicy(_Actor):
         self.in_flight: list[tuple[float, str, Any]] = []    # (due, kind, command)
         self.pair_by_stamp = pair_by_stamp
         self.captured: tuple[float, dict[str, np.ndarray], Any] | None = None
-        self.timeline = timeline        # each executed chunk goes in (Timeline.add_plan)
-
-    def _add_plan(self, t: float, chunk: np.ndarray, closed_before: bool) -> None:
-        """The executed chunk's fingertip path (its joint targets through the arm's kinematics)
-        and gripper plan from ``closed_before`` (the state's gripper it was planned on), on
-        the timeline."""
-        from remem_vla_ros.sim.world import fingertip
-        kinematics = self.scene.kinematics
-        tips = np.array([fingertip(*kinematics.tool0_transform(q)) for q in chunk[:, :6]])
-        closed = (chunk[:, 6] > self.controller.config.gripper_threshold if chunk.shape[1] > 6
-                  else np.zeros(len(chunk), bool))
-        self.timeline.add_plan(t, tips, closed, closed_before)
+        self.timeline = timeline        # each executed chunk goes in (Timeline.add_chunk)
 
     def capture(self, t: float, state) -> None:
         """The next tick's frames, taken now, with the arm's ``state`` they show."""
@@ -248,7 +237,9 @@ class CheckpointPolicy(_Actor):
         if self.on_tick is not None:
             self.on_tick(t, frames, result, self.runner)
         if self.timeline is not None and self.controller.counters['executed'] > executed:
-            self._add_plan(t, result.chunk, gripper > 0.5)
+            # From the state's gripper it was planned on.
+            self.timeline.add_chunk(t, result.chunk, self.scene.kinematics,
+                                    self.controller.config.gripper_threshold, gripper > 0.5)
         due = t + self.latency_s
         if result.trajectory is not None:
             self.in_flight.append((due, 'trajectory', trajectory_command(result.trajectory)))

@@ -5,8 +5,9 @@
 Built from task states (sim/scene.py's ``Scene.state``: what sim_scene_node publishes on
 ``~/task_state``), so a fast-mode episode and a ros-mode one of the same seed compare event by
 event: when the gripper closed and where the tip was, which block it took, where it let go,
-which button it pressed; and in fast mode, where each chunk a checkpoint policy executed was
-heading and where it planned to let go (``Timeline.plans``). Why this exists: two modes that
+which button it pressed; and where each chunk a checkpoint policy executed was heading and
+where it planned to let go (``Timeline.plans``; in ros mode from policy_node's
+``~/executed_chunk``). Why this exists: two modes that
 agree on the outcome rate can fail differently (BENCHMARKS.md fifteenth attempt: in real time
 the re-grasp at the centre came down 3.7 cm beside the block).
 """
@@ -28,8 +29,8 @@ class Timeline:
         self.samples: list[dict[str, Any]] = []
         self._next_s = 0.0
         self._last_key = None
-        # The chunks a checkpoint policy executed, where it knows them (fast mode: ``add_plan``;
-        # a ros-mode timeline is built from task states alone and has none).
+        # The chunks a checkpoint policy executed (``add_chunk``; in ros mode policy_node's
+        # ~/executed_chunk, ros/sim_graph.py).
         self.plans: list[dict[str, Any]] = []
 
     @staticmethod
@@ -64,6 +65,18 @@ class Timeline:
             plan['gripper_change'] = {'step': k, 'closes': bool(closed[k]),
                                       'tip': [round(float(v), 4) for v in tips[k]]}
         self.plans.append(plan)
+
+    def add_chunk(self, time_s: float, chunk: np.ndarray, kinematics, gripper_threshold: float,
+                  closed_before: bool | None = None) -> None:
+        """``add_plan`` of an executed chunk of actions (K, 6 or 7: joint targets, then the
+        gripper): its fingertip path through ``kinematics`` (sim/ur5_kinematics.py) and its
+        gripper closed where the action is above ``gripper_threshold`` (the controller's)."""
+        from remem_vla_ros.sim.world import fingertip
+        chunk = np.asarray(chunk, dtype=float)
+        tips = np.array([fingertip(*kinematics.tool0_transform(q)) for q in chunk[:, :6]])
+        closed = (chunk[:, 6] > gripper_threshold if chunk.shape[1] > 6
+                  else np.zeros(len(chunk), bool))
+        self.add_plan(time_s, tips, closed, closed_before)
 
     def events(self) -> list[dict[str, Any]]:
         """What changed, in order: ``{'time_s', 'event', 'tip'}`` and the block's position for

@@ -32,6 +32,12 @@ def test_the_demo_runs_the_closed_loop_and_writes_plot_and_strips(tmp_path, caps
     assert timeline['title'] == 'visual seed 200000 (ros): no coloured block touched'
     assert timeline['samples'][-1]['time_s'] >= outcome['duration_s'] - 0.1
     assert (tmp_path / 'demo/timelines/visual_200000.png').stat().st_size > 0
+    # Where each executed chunk was heading, from policy_node's ~/executed_chunk: about one
+    # every 15 ticks (1.5 s at 10 Hz; this random checkpoint's chunks were once seen 0.4 s
+    # apart, as after a chunk the controller held on), not every tick's chunk (over 100).
+    starts = [p['time_s'] for p in timeline['plans']]
+    assert 3 <= len(starts) <= outcome['duration_s'] / 1.5 + 2
+    assert starts == sorted(starts) and all(len(p['end_tip']) == 3 for p in timeline['plans'])
 
 
 def test_a_missing_checkpoint_is_a_clear_error(tmp_path, capsys):
