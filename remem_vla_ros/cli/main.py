@@ -366,6 +366,11 @@ def _eval(args: argparse.Namespace) -> int:
     if args.policy == 'expert-chunks' and args.mode == 'ros':
         print('remem-vla eval: --policy expert-chunks runs in --mode fast only', file=sys.stderr)
         return 2
+    if args.jobs < 1 or (args.jobs > 1 and args.mode == 'ros'):
+        print(f'remem-vla eval: --jobs N >= 1 plays fast-mode episodes side by side (ros mode '
+              f'runs one graph in real time), got {args.jobs} in --mode {args.mode}',
+              file=sys.stderr)
+        return 2
     if not _execute_ticks_valid(args, 'eval') or not _ddim_steps_valid(args, 'eval'):
         return 2
     options = _task_options(args, 'eval')
@@ -380,7 +385,8 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         run = evaluate
         extra = {'command_latency_s': args.command_latency or 0.0,
-                 'frame_age_s': args.frame_age or 0.0, 'pair_by_stamp': args.pair_by_stamp}
+                 'frame_age_s': args.frame_age or 0.0, 'pair_by_stamp': args.pair_by_stamp,
+                 'jobs': args.jobs}
     extra['schedule_phase'] = args.schedule_phase or 'locked'
     result = run(args.task, args.episodes, args.policy, args.seed, options, args.checkpoint,
                  progress=not args.no_progress, max_duration_s=args.max_duration,
@@ -890,6 +896,10 @@ def build_parser() -> argparse.ArgumentParser:
                           'plot (.png): the fingertip, the gripper, and every grasp, release, '
                           'press and touch with where it happened (compare a fast and a ros '
                           'episode of one seed)')
+    evaluate.add_argument('--jobs', type=int, default=1, metavar='N',
+                          help='fast mode: play the episodes side by side in N processes, '
+                          'each on cores/N torch threads (default 1); the outcomes are the '
+                          'same, as every episode draws its noise from its own seed')
     evaluate.add_argument('--no-progress', action='store_true', help='no progress bar')
     evaluate.set_defaults(func=_eval)
 
@@ -957,7 +967,8 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument('--jobs', type=int, default=1, metavar='N',
                           help='variants trained and evaluated side by side, N at a time, each '
                           'in its own process on cores/N torch threads, without progress bars '
-                          '(default 1: one after the other)')
+                          '(default 1: one after the other); one variant named trains on '
+                          'cores/N threads and plays its evaluation episodes N at a time')
     ablation.add_argument('--no-progress', action='store_true', help='no progress bars')
     ablation.set_defaults(func=_ablation)
 

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT
+from remem_vla_ros.cores import cores, threads_per_job
 
 VARIANTS: dict[str, dict[str, Any]] = {
     'dual': {},                                            # the paper's full model
@@ -244,10 +245,11 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
 def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode: str,
              progress: bool, execute_ticks: int | None = None,
              ddim_steps: int | None = None, options: dict[str, Any] | None = None,
-             schedule_phase: str = 'locked') -> dict[str, Any]:
+             schedule_phase: str = 'locked', jobs: int = 1) -> dict[str, Any]:
     """:param options: the task options every episode is played with (the demos' ones).
     :param schedule_phase: sim/evaluation.py run_episode's (in ros mode policy_node draws the
-        same, ros/graph_evaluation.py)."""
+        same, ros/graph_evaluation.py).
+    :param jobs: fast mode: episodes played side by side (sim/evaluation.py evaluate)."""
     path = out / 'eval' / mode / variant / f'{task}.json'
     options = options or {}
     if path.is_file():
@@ -261,11 +263,13 @@ def evaluate(out: Path, run: Path, variant: str, task: str, episodes: int, mode:
     start = time.monotonic()
     if mode == 'ros':
         from remem_vla_ros.ros.graph_evaluation import evaluate_ros as run_eval
+        extra = {}
     else:
         from remem_vla_ros.sim.evaluation import evaluate as run_eval
+        extra = {'jobs': jobs}
     result = run_eval(task, episodes, 'checkpoint', seed=EVAL_SEED, options=options,
                       checkpoint=str(run), progress=progress, execute_ticks=execute_ticks,
-                      ddim_steps=ddim_steps, schedule_phase=schedule_phase)
+                      ddim_steps=ddim_steps, schedule_phase=schedule_phase, **extra)
     result['execute_ticks'] = execute_ticks
     result['ddim_steps'] = ddim_steps
     result['options'] = options
@@ -403,10 +407,11 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path,
 def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides: list[str],
              progress: bool, tasks: list[str], eval_episodes: int, execute_ticks: int | None,
              ddim_steps: int | None, task_options: dict[str, dict[str, Any]],
-             schedule_phase: str = 'locked', threads: int | None = None
-             ) -> tuple[float, dict[str, dict]]:
+             schedule_phase: str = 'locked', threads: int | None = None,
+             eval_jobs: int = 1) -> tuple[float, dict[str, dict]]:
     """Train one variant and evaluate it in fast mode; :return: its training seconds and
-    its results per task. ``threads``: torch's thread count here (a worker process's)."""
+    its results per task. ``threads``: torch's thread count here (a worker process's);
+    ``eval_jobs``: its evaluation's episodes side by side."""
     if threads is not None:
         import torch
         torch.set_num_threads(threads)
@@ -417,7 +422,7 @@ def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides
         'long_horizon' in tasks else tasks
     return seconds, {t: evaluate(out, run_dir, variant, t, eval_episodes, 'fast', progress,
                                  execute_ticks, ddim_steps, task_options.get(t),
-                                 schedule_phase)
+                                 schedule_phase, eval_jobs)
                      for t in variant_tasks}
 
 
@@ -429,7 +434,7 @@ def _variants_side_by_side(jobs: int, variants: list[str], arguments: dict[str, 
     import multiprocessing
     from concurrent.futures import as_completed, ProcessPoolExecutor
 
-    threads = _variant_threads(jobs)
+    threads = threads_per_job(jobs)
     done: dict[str, tuple[float, dict[str, dict]]] = {}
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn')) as pool:
         futures = {pool.submit(_variant, variant=v, progress=False, threads=threads,
@@ -513,8 +518,10 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         # In this process, a variant still gets the share of the cores --jobs gives it: with
         # --jobs 2 and one variant named, beside another job, a training on torch's default 2
         # threads took 3.2 s a step against 0.2 s on one (BENCHMARKS.md, forty-fifth attempt).
-        threads = _variant_threads(jobs) if jobs > 1 else None
-        per_variant = {v: _variant(variant=v, progress=progress, threads=threads, **arguments)
+        # Its evaluation plays --jobs episodes at a time, as the variants would have.
+        threads = threads_per_job(jobs) if jobs > 1 else None
+        per_variant = {v: _variant(variant=v, progress=progress, threads=threads,
+                                   eval_jobs=jobs, **arguments)
                        for v in variants}
     timings = {v: seconds for v, (seconds, _) in per_variant.items()}
     results['fast'] = {v: per_task for v, (_, per_task) in per_variant.items()}
@@ -549,7 +556,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
                'train_overrides': train_overrides, 'train_seconds': timings,
                'total_seconds': round(time.monotonic() - started, 1),
                'machine': f'{platform.machine()}, {platform.processor() or "cpu"}, '
-                          f'{_cores()} cores', 'results': results}
+                          f'{cores()} cores', 'results': results}
     (out / 'results.json').write_text(json.dumps(summary, indent=2) + '\n')
     text = table(results['fast'], tasks, 'fast', task_options)
     if results['ros']:
@@ -557,13 +564,3 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
     (out / 'table.md').write_text(text + '\n')
     plot(results['fast'], tasks, out / 'ablation.png', task_options)
     return summary
-
-
-def _variant_threads(jobs: int) -> int:
-    """Torch threads for a variant trained and evaluated beside ``jobs`` - 1 others."""
-    return max(1, _cores() // jobs)
-
-
-def _cores() -> int:
-    import os
-    return len(os.sched_getaffinity(0))

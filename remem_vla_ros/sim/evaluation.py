@@ -345,31 +345,37 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
              command_latency_s: float = 0.0,
              timelines: Path | None = None,
              frame_age_s: float = 0.0, pair_by_stamp: bool = True,
-             schedule_phase: str = 'locked') -> dict[str, Any]:
+             schedule_phase: str = 'locked', jobs: int = 1) -> dict[str, Any]:
     """Episodes with consecutive seeds in fast mode; see ``summarize`` for the result.
 
     :param ddim_steps: checkpoint policies: DDIM steps per chunk (None: the checkpoint's), as
         policy_node's ddim_steps sets them.
     :param command_latency_s, frame_age_s, pair_by_stamp, schedule_phase: see
         ``run_episode``.
-    :param timelines: write each episode's timeline here (``write_timeline``)."""
+    :param timelines: write each episode's timeline here (``write_timeline``).
+    :param jobs: episodes played side by side in that many processes, each on its share of
+        the cores. The outcomes are the same as one after the other: every episode resets the
+        memory and draws its noise from its own seed (PolicyRunner.reset)."""
     from tqdm import tqdm
 
-    kinematics = UR5Kinematics()
-    runner = None
-    if policy == 'checkpoint':
-        from remem_vla_ros.inference.runner import PolicyRunner
-        runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps or 0)
-    outcomes = []
-    for e in tqdm(range(episodes), desc=f'eval {task}', disable=not progress):
-        timeline = Timeline() if timelines is not None else None
-        outcomes.append(run_episode(task, seed + e, policy, options, runner, kinematics,
-                                    max_duration_s, execute_ticks=execute_ticks,
-                                    command_latency_s=command_latency_s, timeline=timeline,
-                                    frame_age_s=frame_age_s, pair_by_stamp=pair_by_stamp,
-                                    schedule_phase=schedule_phase))
-        if timeline is not None:
-            write_timeline(timeline, timelines, task, outcomes[-1], 'fast')
+    if jobs < 1:
+        raise ValueError(f'jobs must be >= 1, got {jobs}')
+    episode = dict(task=task, policy=policy, options=options, checkpoint=checkpoint,
+                   ddim_steps=ddim_steps, timelines=timelines, max_duration_s=max_duration_s,
+                   execute_ticks=execute_ticks, command_latency_s=command_latency_s,
+                   frame_age_s=frame_age_s, pair_by_stamp=pair_by_stamp,
+                   schedule_phase=schedule_phase)
+    seeds = [seed + e for e in range(episodes)]
+    bar = tqdm(total=episodes, desc=f'eval {task}', disable=not progress)
+    if jobs > 1 and episodes > 1:
+        outcomes = _episodes_side_by_side(min(jobs, episodes), seeds, episode, bar.update)
+    else:
+        play = _Episodes(**episode)
+        outcomes = []
+        for s in seeds:
+            outcomes.append(play(s))
+            bar.update()
+    bar.close()
     result = summarize(task, policy if policy != 'checkpoint' else checkpoint, 'fast', outcomes)
     if command_latency_s:
         result['command_latency_s'] = command_latency_s
@@ -379,6 +385,69 @@ def evaluate(task: str, episodes: int, policy: str, seed: int = 0,
     if policy not in EXPERT_POLICIES:
         result['schedule_phase'] = schedule_phase
     return result
+
+
+class _Episodes:
+    """Plays episodes of one evaluation by seed, on one runner (the checkpoint loaded once)."""
+
+    def __init__(self, task: str, policy: str, options: dict[str, Any] | None,
+                 checkpoint: str | None, ddim_steps: int | None, timelines: Path | None,
+                 **run_options: Any) -> None:
+        self.task, self.policy, self.options = task, policy, options
+        self.timelines = timelines
+        self.run_options = run_options          # run_episode's keywords
+        self.kinematics = UR5Kinematics()
+        self.runner = None
+        if policy == 'checkpoint':
+            from remem_vla_ros.inference.runner import PolicyRunner
+            self.runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps or 0)
+
+    def __call__(self, seed: int) -> Outcome:
+        timeline = Timeline() if self.timelines is not None else None
+        outcome = run_episode(self.task, seed, self.policy, self.options, self.runner,
+                              self.kinematics, timeline=timeline, **self.run_options)
+        if timeline is not None:
+            write_timeline(timeline, self.timelines, self.task, outcome, 'fast')
+        return outcome
+
+
+_WORKER: _Episodes | None = None        # a side-by-side evaluation process's episodes
+
+
+def _start_worker(episode: dict[str, Any], threads: int) -> None:
+    global _WORKER
+    import torch
+    torch.set_num_threads(threads)
+    _WORKER = _Episodes(**episode)
+
+
+def _play_in_worker(seed: int) -> Outcome:
+    return _WORKER(seed)
+
+
+def _episodes_side_by_side(jobs: int, seeds: list[int], episode: dict[str, Any],
+                           done: Callable[[], Any]) -> list[Outcome]:
+    """``_Episodes`` over ``seeds`` in ``jobs`` processes (spawned: a forked torch can
+    deadlock), each loading the checkpoint once; ``done`` after each episode; the outcomes in
+    the seeds' order."""
+    import multiprocessing
+    from concurrent.futures import as_completed, ProcessPoolExecutor
+
+    from remem_vla_ros.cores import threads_per_job
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn'),
+                             initializer=_start_worker,
+                             initargs=(episode, threads_per_job(jobs))) as pool:
+        futures = {pool.submit(_play_in_worker, s): s for s in seeds}
+        by_seed = {}
+        for future in as_completed(futures):
+            try:
+                by_seed[futures[future]] = future.result()
+            except BaseException:
+                for other in futures:
+                    other.cancel()          # the ones not started; running ones finish
+                raise
+            done()
+    return [by_seed[s] for s in seeds]
 
 
 def write_timeline(timeline: Timeline, directory: Path, task: str, outcome: Outcome,

@@ -446,3 +446,31 @@ def test_the_expert_chunks_also_solve_when_each_is_followed_for_a_second(task, c
     assert main(['eval', '--policy', 'expert-chunks', '--task', task, '--episodes', '1',
                  '--seed', '100000', '--execute-ticks', '10', '--no-progress']) == 0
     assert json.loads(capsys.readouterr().out)['success_rate'] == 1.0
+
+
+def test_episodes_side_by_side_play_as_one_after_the_other(tmp_path, capsys):
+    """--jobs 2: the episodes in two processes give the outcomes, and the same fingertip paths
+    and executed chunks, as one process (every episode draws its noise from its seed)."""
+    checkpoint = str(tiny_checkpoint(tmp_path / 'ckpt'))
+    results = {jobs: evaluate('spatial', 3, 'checkpoint', seed=100000, checkpoint=checkpoint,
+                              progress=False, max_duration_s=1.5, execute_ticks=5,
+                              schedule_phase='random', timelines=tmp_path / f'jobs{jobs}',
+                              jobs=jobs)
+               for jobs in (1, 2)}
+    assert results[1]['outcomes'] == results[2]['outcomes']
+    assert [o['seed'] for o in results[2]['outcomes']] == [100000, 100001, 100002]
+    for seed in (100000, 100001, 100002):
+        one, two = (json.loads((tmp_path / f'jobs{j}/spatial_{seed}.json').read_text())
+                    for j in (1, 2))
+        assert one['plans'] and one['plans'] == two['plans']
+        assert one['samples'] == two['samples']
+    # Seeds that draw different noise do not give the same paths (the check above can fail).
+    first, second = (json.loads((tmp_path / f'jobs2/spatial_{s}.json').read_text())['plans']
+                     for s in (100000, 100001))
+    assert first != second
+    with pytest.raises(ValueError, match='jobs must be >= 1'):
+        evaluate('spatial', 1, 'expert', jobs=0, progress=False)
+    # Side by side is fast mode's: ros mode runs one graph in real time.
+    assert main(['eval', '--policy', 'expert', '--task', 'spatial', '--mode', 'ros', '--jobs',
+                 '2']) == 2
+    assert '--jobs N >= 1 plays fast-mode episodes side by side' in capsys.readouterr().err
