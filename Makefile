@@ -176,7 +176,7 @@ ablation-visual-drawn: $(STAMP)
 		$(ABLATION_VISUAL_DRAWN_ARGS)
 
 ablation-long-horizon: $(STAMP)
-	$(VENV)/bin/remem-vla ablation --out runs/ablation-long-24000 $(ABLATION_LONG_HORIZON_ARGS)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-long-go-24000 $(ABLATION_LONG_HORIZON_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test

@@ -14,7 +14,8 @@ fingertips are TIP_OFFSET below tool0 along its z axis. Rules, checked every ste
 - touch: an open gripper's tip just above a block (no grasp) touches it; touches are logged;
 - settle: a block on detents (a slider's notches) that nothing holds or pushes this step and
   that lies within DETENT_RADIUS of one sits exactly on it;
-- a cue light shows its colour until ``off_at_s``, then goes dark.
+- a light shows its colour from ``on_at_s`` until ``off_at_s``, and is dark otherwise (a cue
+  light from the start, long_horizon's go light from the moment the arm may leave).
 Pure numpy; no ROS, no rendering (render.py draws this state).
 """
 from __future__ import annotations
@@ -86,7 +87,7 @@ class Button:
 
 @dataclass
 class Light:
-    """A cue light: a disc on the table showing ``color`` until ``off_at_s``."""
+    """A light: a disc on the table showing ``color`` from ``on_at_s`` until ``off_at_s``."""
 
     name: str
     xy: np.ndarray
@@ -94,6 +95,7 @@ class Light:
     off_at_s: float
     radius: float = 0.035
     off_color: tuple[int, int, int] = (60, 60, 60)
+    on_at_s: float = 0.0
 
 
 @dataclass
@@ -124,7 +126,7 @@ class World:
         return next(b for b in self.blocks if b.name == name)
 
     def light_color(self, light: Light) -> tuple[int, int, int]:
-        return light.color if self.time < light.off_at_s else light.off_color
+        return light.color if light.on_at_s <= self.time < light.off_at_s else light.off_color
 
     def step(self, tool_rotation: np.ndarray, tool_position: np.ndarray, gripper_closed: bool,
              dt: float) -> None:

@@ -219,6 +219,32 @@ def test_the_block_is_visible_in_the_third_person_view(kinematics):
     assert blue.sum() > 20
 
 
+def test_long_horizon_go_light_comes_on_as_the_expert_leaves_ready(kinematics):
+    """The end of the wait is in view (go_light=1, the default) or only countable (0); the
+    expert leaves READY at the same moment either way."""
+    lit, silent = (make_episode('long_horizon', 0, go_light=g) for g in (1, 0))
+    go_s = lit.info['go_s']
+    assert go_s == pytest.approx(53.3) and silent.info['go_s'] == go_s
+    assert [w.seconds for w in lit.waypoints] == [w.seconds for w in silent.waypoints]
+    leave_s = _plan_time(lit, 6)          # the touch is the plan's last six waypoints
+    assert leave_s == pytest.approx(go_s) and lit.waypoints[-7].tip == READY
+    # The wait's frames are alike to its end, but for the go light when it comes on.
+    early, late, lit = (make_episode('long_horizon', 0) for _ in range(3))
+    assert _same(_frames_at(early, go_s - 20, kinematics),
+                 _frames_at(late, go_s - 0.2, kinematics))
+    go = late.world.lights[-1]
+    assert go.name == 'go' and late.world.light_color(go) == go.off_color
+    _frames_at(lit, go_s + 0.1, kinematics)
+    go = lit.world.lights[-1]
+    assert lit.world.light_color(go) == (245, 245, 245)
+    shown = render(lit.world, THIRD_PERSON)
+    go.on_at_s = math.inf
+    assert not _same(shown, render(lit.world, THIRD_PERSON))
+    assert [light.name for light in silent.world.lights] == ['cue']
+    with pytest.raises(ValueError, match=r'go_light must be in \[0, 1\], got 2'):
+        make_episode('long_horizon', 0, go_light=2)
+
+
 def test_bad_task_options_are_clear_errors():
     with pytest.raises(ValueError, match='unknown task'):
         make_episode('juggling', 0)

@@ -3,20 +3,34 @@
 """long_horizon: visual then spatial memory in one 60 s episode (600 frames at 10 Hz).
 
 The cue light shows a colour at the start; the arm then puts the block back where it was
-(spatial), waits, and at the end touches the block of the cue's colour, about 55 s after the
-light went dark: the cue must survive many chunk-memory updates. Both decisions are memory's:
-chance 1/3 x 1/3 = 1/9.
+(spatial), waits at READY, and at the end touches the block of the cue's colour, about 51 s
+after the light went dark: the cue must survive many chunk-memory updates. Both decisions are
+memory's: chance 1/3 x 1/3 = 1/9.
+
+When the wait ends a go light comes on (white, left of the cue light). Without it
+(``go_light=0``, the task before the forty-seventh attempt in BENCHMARKS.md) the wait is 31 s of
+still frames whose end only a count of ticks tells: a temporal task on top of the two memories.
+Policies trained on it never left READY (58 of 60 touched no block), as on sequential with
+rests longer than a chunk ("thirty-sixth attempt"). The paper's long-horizon task asks for
+retention over many frames, not for timing a silent wait.
 """
 from __future__ import annotations
+
+import math
+
+import numpy as np
 
 from remem_vla_ros.sim.tasks.common import COLORS, Option, READY, Task, ready, wait
 from remem_vla_ros.sim.tasks.spatial import (
     PAD_XY, SPATIAL_STEPS, add_spatial, spatial_end, spatial_failure, spatial_observe, spatial_plan)
 from remem_vla_ros.sim.tasks.visual import (
-    ORDERS, add_visual, visual_end, visual_failure, visual_touch)
-from remem_vla_ros.sim.world import World
+    LIGHT_RADIUS, ORDERS, add_visual, visual_end, visual_failure, visual_touch)
+from remem_vla_ros.sim.world import Light, World
 
 TAIL_S = 1.0        # the evaluation runs this long after the expert's last waypoint
+# Left of the cue light, where no reach of the arm hides it from the third-person camera.
+GO_XY = (0.45, -0.38)
+GO_COLOR = (245, 245, 245)
 
 
 class LongHorizon(Task):
@@ -28,15 +42,24 @@ class LongHorizon(Task):
                Option('cue_s', 'seconds the light is on', kind=float, bounds=(0.2, 10.0),
                       default=2.0),
                Option('duration_s', 'episode length, s', kind=float, bounds=(20.0, 300.0),
-                      default=60.0))
+                      default=60.0),
+               Option('go_light', '1: a go light comes on when the arm is to leave READY for '
+                      'the touch; 0: no go light, the arm leaves after a silent wait', kind=int,
+                      bounds=(0, 1), default=1))
 
     def build(self, rng, options):
         world = World()
         add_spatial(world, options['start_pad'])
         add_visual(world, options['cue'], options['order'], options['cue_s'])
+        # The arm leaves READY so that the touch and the return end TAIL_S before the episode.
+        go_s = options['duration_s'] - TAIL_S - sum(w.seconds for w in _touch(
+            options['order'], options['cue']))
+        if options['go_light']:
+            world.lights.append(Light('go', np.array(GO_XY), GO_COLOR, math.inf, LIGHT_RADIUS,
+                                      on_at_s=go_s))
         instruction = ('remember the colour of the light, put the block back where it was, '
                        'then touch the block of that colour')
-        return world, instruction, {**options, **SPATIAL_STEPS}
+        return world, instruction, {**options, **SPATIAL_STEPS, 'go_s': go_s}
 
     def truth(self, info):
         return {'return_pad': info['start_pad'], 'color': info['cue']}
@@ -48,9 +71,8 @@ class LongHorizon(Task):
     def plan(self, info, decisions):
         before = [*ready(seconds=2.0), *spatial_plan(info['start_pad'], decisions['return_pad']),
                   *ready()]
-        after = [*visual_touch(info['order'], decisions['color']), *ready(),
-                 *wait(READY, False, 1.0)]
-        idle = info['duration_s'] - TAIL_S - sum(w.seconds for w in before + after)
+        after = _touch(info['order'], decisions['color'])
+        idle = info['go_s'] - sum(w.seconds for w in before)
         if idle < 0:
             raise ValueError(f'task option duration_s must be at least '
                              f'{info["duration_s"] - idle:.1f} s for long_horizon')
@@ -68,3 +90,8 @@ class LongHorizon(Task):
 
     def chance(self, info):
         return 1 / len(PAD_XY) / len(COLORS)
+
+
+def _touch(order: str, color: str):
+    """The end of the episode: touch the block of ``color``, back to READY, rest there."""
+    return [*visual_touch(order, color), *ready(), *wait(READY, False, 1.0)]
