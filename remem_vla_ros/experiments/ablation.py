@@ -28,6 +28,7 @@ attempt were run by hand).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import platform
 import shutil
@@ -36,7 +37,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from remem_vla_ros.bag.profile import DEFAULT_IMAGE_FORMAT
-from remem_vla_ros.cores import cores, threads_per_job
+from remem_vla_ros.cores import cores, side_by_side, threads_per_job
 
 VARIANTS: dict[str, dict[str, Any]] = {
     'dual': {},                                            # the paper's full model
@@ -71,6 +72,11 @@ def _done(path: Path, info: dict[str, Any]) -> None:
     (path / 'done.json').write_text(json.dumps(info, indent=2) + '\n')
 
 
+def _stage_record(path: Path) -> dict[str, Any]:
+    """What ``_done`` wrote for a finished stage."""
+    return json.loads((path / 'done.json').read_text())
+
+
 def _as_record(perturbation) -> dict[str, Any] | None:
     """How the demos were perturbed, for done.json and results.json (None: plain demos)."""
     return None if perturbation is None else dataclasses.asdict(perturbation)
@@ -96,7 +102,7 @@ def record(out: Path, tasks: list[str], demos: int, progress: bool,
     for task in tasks:
         path = out / 'bags' / task
         if _stage(path):
-            done = json.loads((path / 'done.json').read_text())
+            done = _stage_record(path)
             # A recording from before done.json named these was JPEG, consecutive seeds.
             recorded = done.get('image_format', 'jpeg')
             if recorded != image_format:
@@ -222,7 +228,7 @@ def train(out: Path, dataset: Path, variant: str, steps: int, overrides: list[st
     from remem_vla_ros.cli.train import main as train_main
     run = out / 'runs' / variant
     if _stage(run):
-        trained = json.loads((run / 'done.json').read_text()).get('steps')
+        trained = _stage_record(run).get('steps')
         if trained is not None and trained != steps:
             # Reused, it would be reported as a run of the steps asked.
             raise ValueError(f'{run} was trained for {trained} steps, not {steps}: give '
@@ -310,7 +316,7 @@ def earlier_variants(out: Path, variants: Sequence[str], steps: int, tasks: Sequ
         run_dir = out / 'runs' / variant
         if variant in variants or not _stage(run_dir):
             continue
-        trained = json.loads((run_dir / 'done.json').read_text()).get('steps')
+        trained = _stage_record(run_dir).get('steps')
         if trained != steps:
             left_out[variant] = f'trained for {trained} steps, not {steps}'
             continue
@@ -416,7 +422,7 @@ def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides
         import torch
         torch.set_num_threads(threads)
     run_dir = train(out, dataset, variant, steps, train_overrides, progress)
-    seconds = json.loads((run_dir / 'done.json').read_text())['seconds']
+    seconds = _stage_record(run_dir)['seconds']
     # The b sweep is the paper's long-horizon check; the rest run on every task.
     variant_tasks = ['long_horizon'] if variant.startswith('dual-b') and \
         'long_horizon' in tasks else tasks
@@ -426,30 +432,20 @@ def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides
                      for t in variant_tasks}
 
 
+def _variant_in_worker(arguments: dict[str, Any], variant: str
+                       ) -> tuple[float, dict[str, dict]]:
+    return _variant(variant=variant, progress=False, **arguments)
+
+
 def _variants_side_by_side(jobs: int, variants: list[str], arguments: dict[str, Any]
                            ) -> dict[str, tuple[float, dict[str, dict]]]:
-    """``_variant`` for every variant, ``jobs`` processes at a time (spawned: a forked
-    torch can deadlock), each with its share of the cores; no progress bars (they would
-    interleave), a line per finished variant instead."""
-    import multiprocessing
-    from concurrent.futures import as_completed, ProcessPoolExecutor
-
-    threads = threads_per_job(jobs)
-    done: dict[str, tuple[float, dict[str, dict]]] = {}
-    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn')) as pool:
-        futures = {pool.submit(_variant, variant=v, progress=False, threads=threads,
-                               **arguments): v for v in variants}
-        for future in as_completed(futures):
-            variant = futures[future]
-            try:
-                done[variant] = future.result()
-            except BaseException:
-                for other in futures:
-                    other.cancel()          # the ones not started; running ones finish
-                raise
-            print(f'ablation: {variant} trained ({done[variant][0]:.0f} s) and evaluated',
-                  flush=True)
-    return {v: done[v] for v in variants}
+    """``_variant`` for every variant, ``jobs`` processes at a time, each with its share of
+    the cores; no progress bars (they would interleave), a line per finished variant instead."""
+    def finished(variant: str, result: tuple[float, dict[str, dict]]) -> None:
+        print(f'ablation: {variant} trained ({result[0]:.0f} s) and evaluated', flush=True)
+    results = side_by_side(jobs, functools.partial(_variant_in_worker, arguments), variants,
+                           finished)
+    return dict(zip(variants, results))
 
 
 def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int,
@@ -543,8 +539,7 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         for variant, why in left_out.items():
             print(f'ablation: {variant} ({mode}) is not in the table: {why}', flush=True)
     for variant in earlier['fast'] + earlier['ros']:
-        timings.setdefault(variant, json.loads(
-            (out / 'runs' / variant / 'done.json').read_text()).get('seconds'))
+        timings.setdefault(variant, _stage_record(out / 'runs' / variant).get('seconds'))
     summary = {'tasks': tasks, 'variants': variants, 'earlier_variants': earlier,
                'demos_per_task': demos, 'steps': steps,
                'backbone_steps': backbone_steps, 'pretrain_options': pretrain_options,

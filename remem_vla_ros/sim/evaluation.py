@@ -414,10 +414,8 @@ class _Episodes:
 _WORKER: _Episodes | None = None        # a side-by-side evaluation process's episodes
 
 
-def _start_worker(episode: dict[str, Any], threads: int) -> None:
+def _start_worker(episode: dict[str, Any]) -> None:
     global _WORKER
-    import torch
-    torch.set_num_threads(threads)
     _WORKER = _Episodes(**episode)
 
 
@@ -427,27 +425,11 @@ def _play_in_worker(seed: int) -> Outcome:
 
 def _episodes_side_by_side(jobs: int, seeds: list[int], episode: dict[str, Any],
                            done: Callable[[], Any]) -> list[Outcome]:
-    """``_Episodes`` over ``seeds`` in ``jobs`` processes (spawned: a forked torch can
-    deadlock), each loading the checkpoint once; ``done`` after each episode; the outcomes in
-    the seeds' order."""
-    import multiprocessing
-    from concurrent.futures import as_completed, ProcessPoolExecutor
-
-    from remem_vla_ros.cores import threads_per_job
-    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('spawn'),
-                             initializer=_start_worker,
-                             initargs=(episode, threads_per_job(jobs))) as pool:
-        futures = {pool.submit(_play_in_worker, s): s for s in seeds}
-        by_seed = {}
-        for future in as_completed(futures):
-            try:
-                by_seed[futures[future]] = future.result()
-            except BaseException:
-                for other in futures:
-                    other.cancel()          # the ones not started; running ones finish
-                raise
-            done()
-    return [by_seed[s] for s in seeds]
+    """``_Episodes`` over ``seeds`` in ``jobs`` processes, each loading the checkpoint once;
+    ``done`` after each episode; the outcomes in the seeds' order."""
+    from remem_vla_ros.cores import side_by_side
+    return side_by_side(jobs, _play_in_worker, seeds, lambda seed, outcome: done(),
+                        initializer=_start_worker, initargs=(episode,))
 
 
 def write_timeline(timeline: Timeline, directory: Path, task: str, outcome: Outcome,
