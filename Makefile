@@ -106,9 +106,10 @@ ABLATION_SPATIAL_ARGS ?= --tasks spatial --variants $(SPATIAL_VARIANTS) --jobs 2
 
 # Spatial's 24,000-step recipe on the visual task with the block order drawn per episode (the
 # lookup no earlier backbone learnt, twenty-second to twenty-ninth attempts) and on long_horizon
-# with the order fixed ("forty-sixth attempt": dual 27 % and 0 %): each its own backbone and 100
-# balanced demos; from nothing about 2 h 10 min and 2 h 30 min, the two side by side on 2 CPU
-# cores. *_VARIANTS pick the rows; variants already in the run's directory are not retrained,
+# with the order fixed ("forty-sixth attempt": dual 27 % and 0 %; with the go light, the
+# forty-seventh: dual 0 %, chunk alone 2 %): each its own backbone and 100 balanced demos; from
+# nothing about 2 h 10 min each, two runs side by side on 2 CPU cores. *_VARIANTS pick the rows
+# ("dual chunk": two side by side); variants already in the run's directory are not retrained,
 # and the table keeps their rows.
 VISUAL_DRAWN_VARIANTS ?= dual
 ABLATION_VISUAL_DRAWN_ARGS ?= --tasks visual --variants $(VISUAL_DRAWN_VARIANTS) --jobs 2 \

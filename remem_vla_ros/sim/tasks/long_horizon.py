@@ -9,10 +9,11 @@ memory's: chance 1/3 x 1/3 = 1/9.
 
 When the wait ends a go light comes on (white, left of the cue light). Without it
 (``go_light=0``, the task before the forty-seventh attempt in BENCHMARKS.md) the wait is 31 s of
-still frames whose end only a count of ticks tells: a temporal task on top of the two memories.
-Policies trained on it never left READY (58 of 60 touched no block), as on sequential with
-rests longer than a chunk ("thirty-sixth attempt"). The paper's long-horizon task asks for
-retention over many frames, not for timing a silent wait.
+still frames whose end only a count of ticks tells: a temporal task on top of the two memories
+(a policy trained on it touched no block at the end in 58 of 60 episodes, as on sequential with
+rests longer than a chunk, "thirty-sixth attempt"). The paper's long-horizon task asks for
+retention over many frames, not for timing a silent wait. The light alone did not bring the
+touch back: the forty-seventh attempt's policies still fail the spatial half first.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from remem_vla_ros.sim.tasks.visual import (
 from remem_vla_ros.sim.world import Light, World
 
 TAIL_S = 1.0        # the evaluation runs this long after the expert's last waypoint
-# Left of the cue light, where no reach of the arm hides it from the third-person camera.
+# Left of the cue light, clear of the pads, blocks and button in the third-person view.
 GO_XY = (0.45, -0.38)
 GO_COLOR = (245, 245, 245)
 
