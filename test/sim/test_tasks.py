@@ -30,7 +30,8 @@ VARIANTS = {
     + [{'delay_s': 0.0}, {'cue_s': 0.5}],
     'sequential': [{'order': o} for o in ('red,green,yellow', 'yellow,green,red')]
     + [{'pause_s': 4.0}, {'pause_s': 0.0}],
-    'long_horizon': [{'cue': 'green', 'start_pad': 'right'}, {'duration_s': 90.0}],
+    'long_horizon': [{'cue': 'green', 'start_pad': 'right'}, {'duration_s': 90.0},
+                     {'go_light': 0}],
 }
 
 
