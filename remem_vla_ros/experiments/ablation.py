@@ -413,14 +413,10 @@ def plot(results: dict[str, dict[str, dict]], tasks: list[str], path: Path,
 def _variant(out: Path, dataset: Path, variant: str, steps: int, train_overrides: list[str],
              progress: bool, tasks: list[str], eval_episodes: int, execute_ticks: int | None,
              ddim_steps: int | None, task_options: dict[str, dict[str, Any]],
-             schedule_phase: str = 'locked', threads: int | None = None,
-             eval_jobs: int = 1) -> tuple[float, dict[str, dict]]:
+             schedule_phase: str = 'locked', eval_jobs: int = 1
+             ) -> tuple[float, dict[str, dict]]:
     """Train one variant and evaluate it in fast mode; :return: its training seconds and
-    its results per task. ``threads``: torch's thread count here (a worker process's);
-    ``eval_jobs``: its evaluation's episodes side by side."""
-    if threads is not None:
-        import torch
-        torch.set_num_threads(threads)
+    its results per task. ``eval_jobs``: its evaluation's episodes side by side."""
     run_dir = train(out, dataset, variant, steps, train_overrides, progress)
     seconds = _stage_record(run_dir)['seconds']
     # The b sweep is the paper's long-horizon check; the rest run on every task.
@@ -515,9 +511,10 @@ def run(out: Path, tasks: list[str], variants: list[str], demos: int, steps: int
         # --jobs 2 and one variant named, beside another job, a training on torch's default 2
         # threads took 3.2 s a step against 0.2 s on one (BENCHMARKS.md, forty-fifth attempt).
         # Its evaluation plays --jobs episodes at a time, as the variants would have.
-        threads = threads_per_job(jobs) if jobs > 1 else None
-        per_variant = {v: _variant(variant=v, progress=progress, threads=threads,
-                                   eval_jobs=jobs, **arguments)
+        if jobs > 1:
+            import torch
+            torch.set_num_threads(threads_per_job(jobs))
+        per_variant = {v: _variant(variant=v, progress=progress, eval_jobs=jobs, **arguments)
                        for v in variants}
     timings = {v: seconds for v, (seconds, _) in per_variant.items()}
     results['fast'] = {v: per_task for v, (_, per_task) in per_variant.items()}
