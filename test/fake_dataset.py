@@ -32,12 +32,15 @@ def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
                   cameras=CAMERAS, drop_feature: str | None = None,
                   still_joint: int | None = None,
                   policy_frames: dict[int, int] | None = None,
-                  tasks: tuple[str, ...] = ('follow the bar',)) -> Path:
+                  tasks: tuple[str, ...] = ('follow the bar',),
+                  shared_frames: int = 0) -> Path:
     """:param still_joint: that joint held at -pi/2 with microradians of round-off, as the
         simulated expert's wrist_2.
     :param policy_frames: episode -> how many of its first frames the policy drove (a
         takeover demo's is_expert_action false); the rest, and other episodes, the expert.
-    :param tasks: episode e's instruction is tasks[e % len(tasks)]."""
+    :param tasks: episode e's instruction is tasks[e % len(tasks)].
+    :param shared_frames: every episode's joints are zero over its first ``shared_frames``
+        states (one move all episodes share before they part, as long_horizon's to READY)."""
     state_names = (*JOINTS, 'gripper')
     features = make_features(cameras, size, state_names, state_names)
     if drop_feature:
@@ -48,6 +51,7 @@ def write_dataset(root: Path, lengths=(12, 7, 9, 15, 5, 10), size: int = 32,
     for e, n in enumerate(lengths):
         phase = (np.arange(n + 1) + 3 * e) / 17.0
         joints = 0.5 * np.sin(2 * np.pi * phase[:, None] + np.arange(6))
+        joints[:shared_frames] = 0.0
         if still_joint is not None:
             joints[:, still_joint] = -np.pi / 2 + 1e-6 * np.sin(7 * phase)
         gripper = (np.sin(2 * np.pi * phase) > 0).astype(np.float64)[:, None]

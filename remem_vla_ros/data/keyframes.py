@@ -20,6 +20,9 @@ from remem_vla_ros.data.chunks import chunk_indices
 
 REST_SPEED = 2e-3    # rad per frame (0.02 rad/s at 10 Hz): below it on every joint, at rest
 MIN_MOVE = 0.05      # rad: the chunk's last target is this far from the state on some joint
+# rad: episodes of one task whose joint targets spread this far have parted ways. Above the
+# spread the simulated demos' perturbations (0.03 rad) give before any decision (0.04-0.09).
+PARTING_SPREAD = 0.15
 
 
 def departure_keyframes(state: np.ndarray, action: np.ndarray, chunk_size: int,
@@ -62,3 +65,26 @@ def keyframe_weights(state: np.ndarray, action: np.ndarray, chunk_size: int,
     for lag in range(1, min(follow, len(keys) - 1) + 1):
         weighted[lag:] |= keys[:-lag]
     return np.where(weighted, np.float32(weight), np.float32(1.0)).astype(np.float32)
+
+
+def first_parting(actions: list[np.ndarray], joints: int = 6,
+                  spread: float = PARTING_SPREAD) -> int | None:
+    """The first frame at which episodes of one task part ways: their joint targets at that
+    frame spread (max minus min over the episodes) by more than ``spread`` rad on some joint.
+    None when they do not within the shortest episode, or with fewer than two episodes.
+
+    Why: start slots (data/streaming.py) show an episode's first frames again and again
+    because that is where the scene alone says where to go. That holds when the first move is
+    the decision (spatial: toward the block's pad from frame 1). Where every episode first
+    makes the same move (long_horizon: 2 s home to READY while the cue shows), the decision is
+    where they part, and start slots shorter than that never show it (BENCHMARKS.md, the
+    forty-eighth attempt).
+
+    :param actions: one (T_i, A) array per episode, the joint targets first.
+    """
+    if len(actions) < 2:
+        return None
+    length = min(len(a) for a in actions)
+    targets = np.stack([a[:length, :joints] for a in actions])        # (E, T, joints)
+    apart = (targets.max(axis=0) - targets.min(axis=0)).max(axis=1) > spread
+    return int(np.argmax(apart)) if apart.any() else None

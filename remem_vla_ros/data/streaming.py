@@ -21,7 +21,9 @@ episode's start is where the arm rests and only the scene says where to go (the 
 but the stream shows it once per episode; the policy then learns to copy its own motion and
 ignore the scene there (BENCHMARKS.md, the memory ablation). Start slots show those frames as
 often as needed, with exact memory: they walk them in order from a reset, as any slot does.
-Their rows come after the stream's in every batch.
+Their rows come after the stream's in every batch. Where every episode first makes the same
+move (long_horizon: 2 s to READY, its episodes part at frame 22), start slots shorter than that
+show none of the decision; the trainer warns (``partings_past_start_frames``).
 
 Staggered phases (``stagger``, on by default; not in the paper). Every slot starts at step 0, so
 over episodes of one length (the simulated demos: all 193 frames) the slots would walk in
@@ -48,7 +50,7 @@ import numpy as np
 from remem_vla_ros.data.chunks import chunk_indices
 from remem_vla_ros.data.dataset import EpisodeData, LeRobotDataset
 from remem_vla_ros.data.image_codec import decode_bytes
-from remem_vla_ros.data.keyframes import keyframe_weights
+from remem_vla_ros.data.keyframes import first_parting, keyframe_weights
 
 
 LEAD_IN_KEY = 2 ** 31      # RNG key of lead-in draws; start-slot draws count up from 0
@@ -252,6 +254,20 @@ class SlotStreamer:
                 self._ensure_ahead(slot)     # decode on while the model trains on this batch
         batch['data_wait_s'] = time.perf_counter() - started
         return batch
+
+    def partings_past_start_frames(self) -> dict[str, int]:
+        """Tasks whose training episodes first part ways (keyframes.first_parting) at or after
+        frame ``start_frames``, each with that frame: their start slots walk only frames every
+        episode shares, never the first decision. Empty without start slots."""
+        if not self.config.start_slots:
+            return {}
+        by_task: dict[str, list[np.ndarray]] = {}
+        for episode in self.episodes:
+            by_task.setdefault(self.dataset.task(episode), []).append(
+                self.dataset.read_state_action(episode)[1])
+        partings = {task: first_parting(actions) for task, actions in by_task.items()}
+        return {task: frame for task, frame in partings.items()
+                if frame is not None and frame >= self.config.start_frames}
 
     # -- exact resume ----------------------------------------------------------------------
 

@@ -163,6 +163,11 @@ class Trainer:
                 start_frames=config.start_frames, stagger=config.stagger_slots))
         except StreamError as error:
             raise TrainError(str(error)) from None
+        for task, frame in self.stream.partings_past_start_frames().items():
+            log.warning('start slots walk frames 0-%d, but the episodes of %r first part ways '
+                        'at frame %d (all make the same move before it): the start slots never '
+                        'show their first decision: raise start_frames past %d',
+                        config.start_frames - 1, task, frame, frame)
         # The same weights on every rank: seed before building.
         torch.manual_seed(config.seed)
         # A fine-tune's checkpoint holds a tiny backbone's weights (pretrained or seeded): its

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from remem_vla_ros.data.keyframes import departure_keyframes, keyframe_weights
+from remem_vla_ros.data.keyframes import departure_keyframes, first_parting, keyframe_weights
 
 
 def rest_move_rest(speed=0.02):
@@ -49,6 +49,20 @@ def test_follow_weights_the_first_frames_of_the_move_too():
     # A follow longer than the episode weights everything after the first keyframe, no more.
     assert np.flatnonzero(keyframe_weights(state, action, 10, 4.0, follow=500) == 4.0).tolist() \
         == list(range(2, 50))
+
+
+def test_first_parting_is_where_the_episodes_joint_targets_spread():
+    base = np.zeros((30, 7), np.float32)
+    apart = [base.copy() for _ in range(3)]
+    for i, a in enumerate(apart):
+        a[:, 6] = i                          # the gripper is not a joint: it never parts them
+        a[12:, 1] = 0.1 * i                  # 0.2 rad apart from frame 12 on
+        a[:12, 0] = 0.05 * i                 # 0.1 rad apart before: under the spread
+    assert first_parting(apart) == 12
+    assert first_parting(apart, spread=0.05) == 0             # 0.1 rad apart counts at 0.05
+    assert first_parting([base, base]) is None                # never apart
+    assert first_parting([apart[2]]) is None                  # one episode parts with none
+    assert first_parting([apart[0], apart[2][:12]]) is None   # apart only past the shortest
 
 
 def test_bad_inputs_are_clear_errors():

@@ -55,6 +55,22 @@ def test_action_chunks_are_padded_with_the_last_action_and_masked(dataset):
     s.close()
 
 
+def test_start_slots_that_never_reach_where_episodes_part_are_reported(tmp_path, dataset):
+    # The fixture's episodes differ from their first frame: start slots of 3 frames show that.
+    assert stream(dataset, start_slots=2, start_frames=3).partings_past_start_frames() == {}
+    assert stream(dataset).partings_past_start_frames() == {}        # no start slots
+    # Every episode holds the same pose for 6 states: the targets part at frame 5 (the action
+    # at t is the state at t + 1).
+    shared = LeRobotDataset(write_dataset(tmp_path / 'shared', LENGTHS[:4], shared_frames=6,
+                                          tasks=('follow the bar', 'follow it again')))
+    late = SlotStreamer(shared, [0, 1, 2, 3], StreamConfig(slots=1, chunk_size=4,
+                                                           start_slots=1, start_frames=3))
+    assert late.partings_past_start_frames() == {'follow the bar': 5, 'follow it again': 5}
+    covered = SlotStreamer(shared, [0, 1, 2, 3], StreamConfig(slots=1, chunk_size=4,
+                                                              start_slots=1, start_frames=6))
+    assert covered.partings_past_start_frames() == {}
+
+
 def test_ranks_get_disjoint_episodes(dataset):
     queues = [stream(dataset, slots=2, rank=r, world_size=2).queue for r in range(2)]
     assert not set(queues[0]) & set(queues[1]) and len(queues[0]) == len(queues[1]) == 3
