@@ -110,14 +110,18 @@ ABLATION_SPATIAL_ARGS ?= --tasks spatial --variants $(SPATIAL_VARIANTS) --jobs 2
 # forty-seventh: dual 0 %, chunk alone 2 %): each its own backbone and 100 balanced demos; from
 # nothing about 2 h 10 min each, two runs side by side on 2 CPU cores. *_VARIANTS pick the rows
 # ("dual chunk": two side by side); variants already in the run's directory are not retrained,
-# and the table keeps their rows.
+# and the table keeps their rows. long_horizon's start slots walk 40 frames, not 10: its
+# episodes all move to READY for 2 s and part ways at frame 22, so 10 never showed the first
+# pick's decision (forty-eighth attempt: 36 of 60 picked up at 24,000 steps, from 20; still
+# 0 %). Its directory is new since then (runs/ablation-long-go-24000 holds the 10-frame rows).
 VISUAL_DRAWN_VARIANTS ?= dual
 ABLATION_VISUAL_DRAWN_ARGS ?= --tasks visual --variants $(VISUAL_DRAWN_VARIANTS) --jobs 2 \
 	$(ABLATION_ONE_TASK) --steps 24000 $(ABLATION_OWN_BACKBONE)
 LONG_HORIZON_VARIANTS ?= dual
 ABLATION_LONG_HORIZON_ARGS ?= --tasks long_horizon \
 	--task-option long_horizon:order=red,green,yellow --variants $(LONG_HORIZON_VARIANTS) \
-	--jobs 2 $(ABLATION_ONE_TASK) --steps 24000 $(ABLATION_OWN_BACKBONE)
+	--jobs 2 $(ABLATION_ONE_TASK) --steps 24000 $(ABLATION_OWN_BACKBONE) \
+	--train-option start_frames=40
 
 .PHONY: venv demo arm-demo ablation ablation-visual ablation-sequential ablation-sequential-pause \
 	ablation-episodic ablation-spatial ablation-visual-drawn ablation-long-horizon test bench \
@@ -177,7 +181,7 @@ ablation-visual-drawn: $(STAMP)
 		$(ABLATION_VISUAL_DRAWN_ARGS)
 
 ablation-long-horizon: $(STAMP)
-	$(VENV)/bin/remem-vla ablation --out runs/ablation-long-go-24000 $(ABLATION_LONG_HORIZON_ARGS)
+	$(VENV)/bin/remem-vla ablation --out runs/ablation-long-start40 $(ABLATION_LONG_HORIZON_ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest test
