@@ -13,7 +13,10 @@ still frames whose end only a count of ticks tells: a temporal task on top of th
 (a policy trained on it touched no block at the end in 58 of 60 episodes, as on sequential with
 rests longer than a chunk, "thirty-sixth attempt"). The paper's long-horizon task asks for
 retention over many frames, not for timing a silent wait. The light alone did not bring the
-touch back: the forty-seventh attempt's policies still fail the spatial half first.
+touch back: the forty-seventh attempt's policies still failed the spatial half first. Every
+episode's first 2 s are the same move to READY (the episodes part at frame 22), so training
+start slots must walk past it (forty-eighth attempt: with 40 frames 36 of 60 pick the block up,
+and after a correct return the last reach still lands between two blocks, whatever the cue).
 """
 from __future__ import annotations
 
