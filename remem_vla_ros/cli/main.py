@@ -508,7 +508,7 @@ def _probe(args: argparse.Namespace) -> int:
     import json
 
     from remem_vla_ros.experiments.pad_probe import SHOWN, VARIED, backbone_probe, probe
-    from remem_vla_ros.experiments.readout_probe import PROBED, readout_probe
+    from remem_vla_ros.experiments.readout_probe import readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
     if args.decision_tick is None and args.closed_loop:
         print('remem-vla probe: --closed-loop needs --decision-tick T (the tick it compares)',
@@ -527,11 +527,6 @@ def _probe(args: argparse.Namespace) -> int:
         print(f'remem-vla probe: the first-frame probe varying {args.vary} is for '
               f'{" and ".join(first_frame_tasks)} ({SHOWN[args.vary]}); give --decision-tick T '
               f'for the read-out probe on {args.task}', file=sys.stderr)
-        return 2
-    if args.decision_tick is not None and args.task not in PROBED:
-        known = list(PROBED)
-        print(f'remem-vla probe: the read-out probe knows {", ".join(known[:-1])} and '
-              f'{known[-1]}, not {args.task}', file=sys.stderr)
         return 2
     if not _execute_ticks_valid(args, 'probe') or not _ddim_steps_valid(args, 'probe'):
         return 2
@@ -1046,7 +1041,11 @@ def build_parser() -> argparse.ArgumentParser:
                     'the block of that colour and the left block\'s colour (only the frame shows '
                     'it; scored on a balanced subset, episodes_scored), and T = 47 is the '
                     'touch\'s decision (the arm rests at READY, the light is dark; it leaves at '
-                    '50). Sequential: the button of the decision at or after T (next_button) '
+                    '50). Long_horizon: the start pad and the cue (the chunk goes by the '
+                    'cue; give the block order fixed, --task-option order=...), and T = 533 '
+                    'is the touch\'s decision in the default 60 s (the go light is on, the arm '
+                    'still at READY, 51 s after the light went dark). Sequential: the button '
+                    'of the decision at or after T (next_button) '
                     'and of the one before (previous_button); the instruction names both, so '
                     'read chunk_end_joint0: does the chunk turn to the button to press, by '
                     'the episode or by the noise? With the default 0.5 s rests the '
@@ -1080,7 +1079,7 @@ def build_parser() -> argparse.ArgumentParser:
                        default='spatial',
                        help='the task (spatial); the first-frame probe takes spatial and '
                             'long_horizon (pads), visual and long_horizon (cue), sequential '
-                            '(order); the read-out probe spatial or visual')
+                            '(order); the read-out probe all four')
     probe.add_argument('--per-answer', '--per-pad', type=int, default=20, dest='per_answer',
                        help='read-out probe: episodes per answer, e.g. per start pad (20)')
     probe.add_argument('--closed-loop', type=int, default=0, metavar='N',
@@ -1092,9 +1091,11 @@ def build_parser() -> argparse.ArgumentParser:
     probe.add_argument('--task-option', action='append', default=[], metavar='KEY=VALUE',
                        help='a task option every probe episode is played with, repeatable, '
                             'e.g. cue_s=10 (visual: the light on through the decision); not the '
-                            'ones the probe balances (start_pad; visual cue). Visual '
+                            'ones the probe balances (start_pad; visual cue; long_horizon '
+                            'both). Visual '
                             'order=red,green,yellow fixes the block order: the cue is then the '
-                            'one label (as checkpoints/tiny-memory-visual was trained)')
+                            'one label (as checkpoints/tiny-memory-visual was trained); '
+                            'long_horizon takes it as its ablation was trained')
     probe.add_argument('--no-progress', action='store_true', help='no progress bars')
     add_torch_threads(probe)
     probe.set_defaults(func=_probe)

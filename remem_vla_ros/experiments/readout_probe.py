@@ -7,23 +7,26 @@ stands at the centre, the arm rests, and the pad it came from is seen no more (`
 tick 135). Visual: the touch, when the arm rests at READY and the cue light is dark (``cue``,
 tick 47); the block to touch is the cue's colour in the slots' order, which the frame still
 shows, so the probe also reads the cued block's ``slot``: what the chunk must combine from
-memory and the frame, and ``left_block``, the left slot's colour, which only the frame shows.
-A stage that names the cue and the left block but not the slot has both halves of the lookup
-and does not combine them. (Not tick 50: the arm leaves READY then, and the state's first
+memory and the frame, and ``left_block``, the left slot's colour, which only the frame shows. A
+stage that names the cue and the left block but not the slot has both halves of the lookup and
+does not combine them. (Not tick 50: the arm leaves READY then, and the state's first
 millimetres of the move name the slot without any memory.) With the block order fixed
-(``--task-option order=...``, as checkpoints/tiny-memory-visual was trained) there is no
-lookup: the cue is the one label, the episodes take turns over it, and the slot follows from
-it. Sequential: at any tick up to the third decision (the expert leaves READY at ticks 20,
-65 and 110 with the default 0.5 s rests), ``next_button``, the button of the decision at or
-after the tick, and after the first decision also ``previous_button``, the one of the
-decision before. The instruction names the whole order, so a stage that sees it can name
-both; what memory must add is how many presses are done, and that is the same in every
-episode at one tick (the probes at the three decision ticks differ in it). So the accuracies
-say little here; the telling number is the chunk's joint 0 by ``next_button``: whether the
-head turns to the button to press, and whether by the episode or by the noise. (The signal
-shares of the two labels are not: a checkpoint that wins 93 % had its condition louder in
-``previous_button`` than ``next_button`` at the second decision; BENCHMARKS.md,
-thirty-seventh attempt.)
+(``--task-option order=...``, as checkpoints/tiny-memory-visual was trained) there is no lookup:
+the cue is the one label, the episodes take turns over it, and the slot follows from it.
+Long-horizon: the touch at the end, when the go light has come on and the arm still rests at
+READY (tick 533 of the default 60 s), 51 s after the cue light went dark; the probe reads the
+cue, which the touch's chunk goes by (with the block order fixed, as the ablation trains it),
+and the start pad, needed last at the return half a minute before. Sequential: at any tick up to
+the third decision (the expert leaves READY at ticks 20, 65 and 110 with the default 0.5 s
+rests), ``next_button``, the button of the decision at or after the tick, and after the first
+decision also ``previous_button``, the one of the decision before. The instruction names the
+whole order, so a stage that sees it can name both; what memory must add is how many presses are
+done, and that is the same in every episode at one tick (the probes at the three decision ticks
+differ in it). So the accuracies say little here; the telling number is the chunk's joint 0 by
+``next_button``: whether the head turns to the button to press, and whether by the episode or by
+the noise. (The signal shares of the two labels are not: a checkpoint that wins 93 % had its
+condition louder in ``previous_button`` than ``next_button`` at the second decision;
+BENCHMARKS.md, thirty-seventh attempt.)
 
 This feeds a checkpoint perturbed expert episodes, teacher-forced (the policy's chunks are not
 executed; its memory advances on the expert's frames and state, as in training), an equal
@@ -158,6 +161,22 @@ class VisualFixedOrderProbe(ProbedTask):
 
 
 @dataclass(frozen=True)
+class LongHorizonProbe(ProbedTask):
+    """The start pad and the cue, both balanced. The touch's chunk goes by the cue: with the
+    block order fixed (``--task-option order=...``, as the ablation trains it) the cue names the
+    block; with the order drawn by the seed, its slot varies within a cue's episodes."""
+
+    def episode(self, index: int, seed: int) -> tuple[int, dict[str, str]]:
+        # The cue takes turns; the pad turns with the round too, so every pad is as frequent
+        # (any number of rounds) and the two labels are not one another's.
+        k, rounds = index % 3, index // 3
+        return seed + index, {'cue': tuple(COLORS)[k], 'start_pad': PADS[(k + rounds) % 3]}
+
+    def label_values(self, info: dict[str, Any]) -> dict[str, str]:
+        return {'start_pad': info['start_pad'], 'cue': info['cue']}
+
+
+@dataclass(frozen=True)
 class SequentialProbe(ProbedTask):
     """The button of the decision at or after the tick probed, and the one before it (none up
     to the first decision). The instruction names the whole order, so both are functions of
@@ -202,6 +221,10 @@ PROBED: dict[str, ProbedTask] = {
     # and the order's remaining colour), and only the frame shows it.
     'visual': VisualProbe(('cue', 'left_block', 'slot'), (tuple(COLORS), tuple(COLORS), SLOTS),
                           ('cue', 'order')),                                          # 47
+    # The touch at the go light (tick 533 of the default 60 s), 51 s after the cue went dark;
+    # the start pad, the spatial half's, was needed last at the return (tick ~180).
+    'long_horizon': LongHorizonProbe(('start_pad', 'cue'), (PADS, tuple(COLORS)),
+                                     ('cue', 'start_pad')),
     # Labelled by the tick probed: SequentialProbe.with_options.
     'sequential': SequentialProbe(('next_button',), (tuple(COLORS),), ('order',)),
 }

@@ -381,10 +381,55 @@ def test_task_options_the_probe_balances_or_the_task_lacks_are_refused(tmp_path,
     assert 'task spatial has no option cue_s' in capsys.readouterr().err
     assert main(['probe', '--checkpoint', checkpoint, '--task-option', 'start_pad=left']) == 1
     assert 'plays every start_pad' in capsys.readouterr().err
-    assert main(['probe', '--checkpoint', checkpoint, '--task', 'long_horizon',
-                 '--decision-tick', '2']) == 2
-    assert 'the read-out probe knows spatial, visual and sequential, not long_horizon' in \
-        capsys.readouterr().err
+    with pytest.raises(ValueError, match="knows the tasks spatial, visual, long_horizon, "
+                       "sequential, not 'pick'"):
+        readout_probe(checkpoint, tick=2, per_answer=2, task='pick', progress=False)
     assert main(['probe', '--checkpoint', checkpoint, '--task', 'visual', '--decision-tick',
                  '2', '--task-option', 'cue_s=99']) == 2
     assert 'task option cue_s must be in [0.2, 10], got 99.0' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('per_answer', [2, 5, 20])
+def test_the_long_horizon_probe_episodes_balance_the_cue_and_the_start_pad(per_answer):
+    """Both labels as frequent in every class, whatever the number of rounds, and neither a
+    function of the other (a read-out of one must not name the other for free)."""
+    probed = PROBED['long_horizon']
+    episodes = [probed.episode(i, 100_000) for i in range(3 * per_answer)]
+    assert len({seed for seed, _ in episodes}) == len(episodes)
+    infos = [_episode_info('long_horizon', seed, options) for seed, options in episodes]
+    labels = probed.classes(infos)
+    for label in ('cue', 'start_pad'):
+        assert (np.bincount(labels[label], minlength=3) == per_answer).all(), label
+    assert [tuple(COLORS)[k] for k in labels['cue']] == [info['cue'] for info in infos]
+    pairs = set(zip(labels['cue'], labels['start_pad']))
+    assert len(pairs) == min(9, 3 * per_answer)
+
+
+def test_the_long_horizon_probe_reads_the_cue_and_the_start_pad(tmp_path, capsys):
+    """At tick 2 the light is on and the block is on its start pad: the frame memory, written
+    from the first frames, names both, and the stages that see the frame too (a cue's episodes
+    differ in the pad and a pad's in the cue, so with 3 per answer a read-out fits on 2 of
+    each); the chunk memory is not written before tick 30, the same in every episode. The
+    touch's chunk goes by the cue. (duration_s=30: the shortest episode the task allows, so
+    the expert episodes are quick to play.)"""
+    checkpoint = tiny_checkpoint(tmp_path / 'ckpt')
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'long_horizon',
+                 '--decision-tick', '2', '--per-answer', '3', '--ddim-steps', '2',
+                 '--task-option', 'order=red,green,yellow', '--task-option', 'duration_s=30',
+                 '--closed-loop', '1', '--execute-ticks', '15', '--no-progress']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report['task'] == 'long_horizon' and report['episodes'] == 9
+    assert report['episodes_scored'] == {'start_pad': 9, 'cue': 9}
+    for label in ('start_pad', 'cue'):
+        accuracy = report['held_out_accuracy'][label]
+        assert accuracy['frame_memory_state'] == accuracy['backbone_frame_memory_rows'] == 1.0
+        assert accuracy['backbone_action_rows'] > 0.8, label
+        assert accuracy['chunk_memory_state'] == 0.333, label
+    assert report['chunk_end_joint0']['by'] == 'cue'
+    (episode,) = report['closed_loop']['episodes']
+    assert set(episode) == {'seed', 'start_pad', 'cue', 'success', 'cause'}
+    assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'long_horizon',
+                 '--decision-tick', '2', '--task-option', 'start_pad=left',
+                 '--no-progress']) == 1
+    assert "sets long_horizon's cue, start_pad itself, to balance its labels: drop the task " \
+        'option(s) start_pad' in capsys.readouterr().err
