@@ -508,7 +508,7 @@ def _probe(args: argparse.Namespace) -> int:
     import json
 
     from remem_vla_ros.experiments.pad_probe import SHOWN, VARIED, backbone_probe, probe
-    from remem_vla_ros.experiments.readout_probe import readout_probe
+    from remem_vla_ros.experiments.readout_probe import plot_curve, readout_probe
     from remem_vla_ros.model.checkpoint import CheckpointError
     if args.decision_tick is None and args.closed_loop:
         print('remem-vla probe: --closed-loop needs --decision-tick T (the tick it compares)',
@@ -517,6 +517,14 @@ def _probe(args: argparse.Namespace) -> int:
     if args.backbone and args.decision_tick is not None:
         print('remem-vla probe: --backbone is the first-frame probe\'s; the read-out probe at '
               '--decision-tick needs a policy --checkpoint', file=sys.stderr)
+        return 2
+    if args.decision_tick is None and (args.curve or args.curve_plot):
+        print('remem-vla probe: --curve and --curve-plot need --decision-tick T (the curve '
+              'ends there)', file=sys.stderr)
+        return 2
+    if args.curve_plot and not args.curve:
+        print('remem-vla probe: --curve-plot draws the --curve ticks: give them',
+              file=sys.stderr)
         return 2
     if args.decision_tick is not None and args.vary != 'start_pad':
         print('remem-vla probe: --vary is the first-frame probe\'s; the read-out probe at '
@@ -546,10 +554,12 @@ def _probe(args: argparse.Namespace) -> int:
                                    closed_loop_seed=args.closed_loop_seed,
                                    execute_ticks=args.execute_ticks,
                                    ddim_steps=args.ddim_steps or 0, task=args.task,
-                                   options=options)
+                                   options=options, curve_ticks=tuple(args.curve or ()))
     except (CheckpointError, ValueError) as error:
         print(f'remem-vla probe: {error}', file=sys.stderr)
         return 1
+    if args.curve_plot:
+        plot_curve(report, args.curve_plot)
     print(json.dumps(report, indent=2))
     return 0
 
@@ -1082,6 +1092,13 @@ def build_parser() -> argparse.ArgumentParser:
                             '(order); the read-out probe all four')
     probe.add_argument('--per-answer', '--per-pad', type=int, default=20, dest='per_answer',
                        help='read-out probe: episodes per answer, e.g. per start pad (20)')
+    probe.add_argument('--curve', type=int, nargs='+', metavar='TICK',
+                       help='read-out probe: the same read-outs at these earlier ticks too, '
+                       'into the JSON\'s "curve": how long memory holds each label (e.g. '
+                       'long_horizon: --curve 5 25 45 91 181 361)')
+    probe.add_argument('--curve-plot', metavar='PNG',
+                       help='read-out probe: draw the curve (accuracy per tick at the memory '
+                       'states and the action condition, per label) into this file')
     probe.add_argument('--closed-loop', type=int, default=0, metavar='N',
                        help='read-out probe: also N closed-loop episodes (default 0)')
     probe.add_argument('--closed-loop-seed', type=int, default=100_000, metavar='S',

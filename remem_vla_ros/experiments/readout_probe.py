@@ -429,7 +429,8 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                   progress: bool = True, closed_loop: int = 0,
                   closed_loop_seed: int = 100_000, execute_ticks: int | None = None,
                   ddim_steps: int = 0, task: str = 'spatial',
-                  options: dict[str, Any] | None = None) -> dict[str, Any]:
+                  options: dict[str, Any] | None = None,
+                  curve_ticks: tuple[int, ...] = ()) -> dict[str, Any]:
     """Per label and stage, the held-out accuracy of naming the label at ``tick``; with
     ``closed_loop`` > 0, the same stages in that many closed-loop episodes (seeds from
     ``closed_loop_seed``; ``execute_ticks`` and ``ddim_steps`` as ``remem-vla eval`` takes them,
@@ -441,7 +442,10 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     :param options: task options every episode is played with, teacher-forced and closed
         loop (visual ``{'cue_s': 10.0}``: the light on through the decision), other than the
         ones the probe balances its labels with (visual ``order`` fixes the block order:
-        ``VisualProbe.with_options``)."""
+        ``VisualProbe.with_options``).
+    :param curve_ticks: earlier ticks (< ``tick``) at which the same read-outs are taken on the
+        way, into ``report['curve']``: how long each label lasts in each stage (memory that
+        names a label when it is written and loses it before the decision)."""
     import torch
     from tqdm import tqdm
 
@@ -462,6 +466,10 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                          f'{per_answer} per answer')
     if closed_loop < 0:
         raise ValueError(f'closed_loop must be >= 0 episodes, got {closed_loop}')
+    curve_ticks = tuple(sorted(set(curve_ticks)))
+    if curve_ticks and not 0 <= curve_ticks[0] <= curve_ticks[-1] < tick:
+        raise ValueError(f'curve ticks must lie in [0, {tick}) (before the decision tick), got '
+                         f'{", ".join(map(str, curve_ticks))}')
     runner = PolicyRunner(checkpoint, ddim_steps=ddim_steps)
     policy, info = runner.policy, runner.info
     config = policy.config
@@ -483,25 +491,30 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
     images = torch.from_numpy(np.stack(images))             # (N, T, V, S, S, 3)
     states = torch.from_numpy(np.stack(states))             # (N, T, 7)
     labels = probed.classes([_episode_info(task, s, o) for s, o in episodes])
-    memory = policy.initial_memory(len(episodes))
-    for t in tqdm(range(tick), desc='teacher-forced ticks', disable=not progress):
-        observation = {'images': images[:, t], 'instructions': instructions,
-                       'state': states[:, t]}
-        _, memory, _ = policy.sample_actions(observation, memory, steps=1)   # chunk unused
-    observation = {'images': images[:, tick], 'instructions': instructions,
-                   'state': states[:, tick]}
-    trace, stages = _stages(policy, observation, memory)
     scored = {label: balanced_subset(classes) for label, classes in labels.items()}
 
-    def per_stage(measure, digits: int) -> dict[str, dict[str, float | None]]:
+    def per_stage(stages, measure, digits: int) -> dict[str, dict[str, float | None]]:
         # Fewer than 2 per class (a few probe episodes): that label is not scored.
         return {label: {name: (round(measure(x[kept], labels[label][kept]), digits)
                                if x.size and len(kept) >= 6 else None)
                         for name, x in stages.items()}
                 for label, kept in scored.items()}
-    accuracy = per_stage(held_out_accuracy, 3)
-    share = per_stage(signal_share, 4)
-    contrast = per_stage(signal_contrast, 4)
+    curve = []
+    memory = policy.initial_memory(len(episodes))
+    for t in tqdm(range(tick), desc='teacher-forced ticks', disable=not progress):
+        observation = {'images': images[:, t], 'instructions': instructions,
+                       'state': states[:, t]}
+        if t in curve_ticks:
+            passing = _stages(policy, observation, memory)[1]
+            curve.append((per_stage(passing, held_out_accuracy, 3),
+                          per_stage(passing, signal_share, 4)))
+        _, memory, _ = policy.sample_actions(observation, memory, steps=1)   # chunk unused
+    observation = {'images': images[:, tick], 'instructions': instructions,
+                   'state': states[:, tick]}
+    trace, stages = _stages(policy, observation, memory)
+    accuracy = per_stage(stages, held_out_accuracy, 3)
+    share = per_stage(stages, signal_share, 4)
+    contrast = per_stage(stages, signal_contrast, 4)
     # The chunk itself: joint 0 at its last step, per episode, for the same noise seeds, with
     # the DDIM steps the closed loop samples with.
     ends = np.array([[float(policy.decode_chunk(
@@ -535,11 +548,49 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                   'demo_per_value': {value: round(float(demo_ends[labels[target] == k].mean()),
                                                   3)
                                      for k, value in enumerate(probed.values[-1])}}}
+    if curve_ticks:
+        # Per label and stage, one value per tick, the decision tick last.
+        curve.append((accuracy, share))
+        report['curve'] = {
+            'ticks': [*curve_ticks, tick],
+            **{key: {label: {name: [point[k][label][name] for point in curve]
+                             for name in stages} for label in scored}
+               for k, key in enumerate(('held_out_accuracy', 'signal_share'))}}
     if closed_loop:
         report['closed_loop'] = _closed_loop(runner, task, tick, closed_loop_seed, closed_loop,
                                              execute_ticks, stages, labels, kinematics,
                                              progress, task_options, probed)
     return report
+
+
+CURVE_STAGES = ('frame_memory_state', 'chunk_memory_state', 'action_condition')
+
+
+def plot_curve(report: dict[str, Any], path) -> None:
+    """The read-outs' accuracy per tick (``report['curve']``), one panel per label, at the two
+    memory states and the action head's condition, chance dashed."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    curve = report['curve']
+    labels = list(curve['held_out_accuracy'])
+    seconds = np.array(curve['ticks']) * report['time_s'] / max(report['tick'], 1)
+    fig, axes = plt.subplots(1, len(labels), figsize=(5.5 * len(labels), 3.8), squeeze=False)
+    for ax, label in zip(axes[0], labels):
+        for stage in CURVE_STAGES:
+            values = [np.nan if v is None else v for v in curve['held_out_accuracy'][label][stage]]
+            ax.plot(seconds, values, marker='o', markersize=3, label=stage.replace('_', ' '))
+        ax.axhline(report['chance'], color='grey', linestyle='--', linewidth=1, label='chance')
+        ax.set_title(f'{report["task"]}: {label}')
+        ax.set_xlabel('episode time, s (teacher-forced)')
+        ax.set_ylabel('held-out read-out accuracy')
+        ax.set_ylim(0, 1.05)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def _episode_info(task: str, seed: int, options: dict[str, str]) -> dict[str, Any]:

@@ -416,7 +416,8 @@ def test_the_long_horizon_probe_reads_the_cue_and_the_start_pad(tmp_path, capsys
     assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'long_horizon',
                  '--decision-tick', '2', '--per-answer', '3', '--ddim-steps', '2',
                  '--task-option', 'order=red,green,yellow', '--task-option', 'duration_s=30',
-                 '--closed-loop', '1', '--execute-ticks', '15', '--no-progress']) == 0
+                 '--closed-loop', '1', '--execute-ticks', '15', '--no-progress',
+                 '--curve', '1', '0', '--curve-plot', str(tmp_path / 'curve.png')]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report['task'] == 'long_horizon' and report['episodes'] == 9
     assert report['episodes_scored'] == {'start_pad': 9, 'cue': 9}
@@ -426,6 +427,17 @@ def test_the_long_horizon_probe_reads_the_cue_and_the_start_pad(tmp_path, capsys
         assert accuracy['backbone_action_rows'] > 0.8, label
         assert accuracy['chunk_memory_state'] == 0.333, label
     assert report['chunk_end_joint0']['by'] == 'cue'
+    # The curve: the same read-outs at ticks 0 and 1 on the way, the decision tick last. At
+    # tick 0 nothing is written yet: both memory states the same in every episode.
+    curve = report['curve']
+    assert curve['ticks'] == [0, 1, 2]
+    for label in ('start_pad', 'cue'):
+        frame = curve['held_out_accuracy'][label]['frame_memory_state']
+        assert frame[0] == 0.333 and frame[2] == 1.0, label
+        assert curve['signal_share'][label]['chunk_memory_state'][0] == 0.0, label
+        assert curve['held_out_accuracy'][label]['backbone_action_rows'][-1] == \
+            report['held_out_accuracy'][label]['backbone_action_rows']
+    assert (tmp_path / 'curve.png').stat().st_size > 10_000
     (episode,) = report['closed_loop']['episodes']
     assert set(episode) == {'seed', 'start_pad', 'cue', 'success', 'cause'}
     assert main(['probe', '--checkpoint', str(checkpoint), '--task', 'long_horizon',
@@ -433,3 +445,18 @@ def test_the_long_horizon_probe_reads_the_cue_and_the_start_pad(tmp_path, capsys
                  '--no-progress']) == 1
     assert "sets long_horizon's cue, start_pad itself, to balance its labels: drop the task " \
         'option(s) start_pad' in capsys.readouterr().err
+
+
+def test_curve_ticks_outside_the_decision_window_are_refused(tmp_path, capsys):
+    checkpoint = str(tiny_checkpoint(tmp_path / 'ckpt'))
+    for ticks in (['2'], ['1', '5'], ['-1']):
+        assert main(['probe', '--checkpoint', checkpoint, '--decision-tick', '2', '--curve',
+                     *ticks, '--per-pad', '2', '--no-progress']) == 1
+        assert 'curve ticks must lie in [0, 2) (before the decision tick)' in \
+            capsys.readouterr().err
+    assert main(['probe', '--checkpoint', checkpoint, '--curve', '1']) == 2
+    assert '--curve and --curve-plot need --decision-tick T' in capsys.readouterr().err
+    assert main(['probe', '--checkpoint', checkpoint, '--decision-tick', '2', '--curve-plot',
+                 str(tmp_path / 'c.png')]) == 2
+    assert '--curve-plot draws the --curve ticks: give them' in capsys.readouterr().err
+    assert not (tmp_path / 'c.png').exists()
