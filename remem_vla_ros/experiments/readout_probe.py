@@ -16,7 +16,7 @@ the cue is the one label, the episodes take turns over it, and the slot follows 
 Long-horizon: the touch at the end, when the go light has come on and the arm still rests at
 READY (tick 533 of the default 60 s), 51 s after the cue light went dark; the probe reads the
 cue, which the touch's chunk goes by (with the block order fixed, as the ablation trains it),
-and the start pad, needed last at the return half a minute before. Sequential: at any tick up to
+and the start pad, needed last at the return over 30 s before. Sequential: at any tick up to
 the third decision (the expert leaves READY at ticks 20, 65 and 110 with the default 0.5 s
 rests), ``next_button``, the button of the decision at or after the tick, and after the first
 decision also ``previous_button``, the one of the decision before. The instruction names the
@@ -222,7 +222,7 @@ PROBED: dict[str, ProbedTask] = {
     'visual': VisualProbe(('cue', 'left_block', 'slot'), (tuple(COLORS), tuple(COLORS), SLOTS),
                           ('cue', 'order')),                                          # 47
     # The touch at the go light (tick 533 of the default 60 s), 51 s after the cue went dark;
-    # the start pad, the spatial half's, was needed last at the return (tick ~180).
+    # the start pad, the spatial half's, was needed last at the return, over 30 s before.
     'long_horizon': LongHorizonProbe(('start_pad', 'cue'), (PADS, tuple(COLORS)),
                                      ('cue', 'start_pad')),
     # Labelled by the tick probed: SequentialProbe.with_options.
@@ -553,6 +553,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
         curve.append((accuracy, share))
         report['curve'] = {
             'ticks': [*curve_ticks, tick],
+            'seconds': [round(t / info.fps, 2) for t in (*curve_ticks, tick)],
             **{key: {label: {name: [point[k][label][name] for point in curve]
                              for name in stages} for label in scored}
                for k, key in enumerate(('held_out_accuracy', 'signal_share'))}}
@@ -575,12 +576,11 @@ def plot_curve(report: dict[str, Any], path) -> None:
 
     curve = report['curve']
     labels = list(curve['held_out_accuracy'])
-    seconds = np.array(curve['ticks']) * report['time_s'] / max(report['tick'], 1)
     fig, axes = plt.subplots(1, len(labels), figsize=(5.5 * len(labels), 3.8), squeeze=False)
     for ax, label in zip(axes[0], labels):
         for stage in CURVE_STAGES:
             values = [np.nan if v is None else v for v in curve['held_out_accuracy'][label][stage]]
-            ax.plot(seconds, values, marker='o', markersize=3, label=stage.replace('_', ' '))
+            ax.plot(curve['seconds'], values, marker='o', markersize=3, label=stage.replace('_', ' '))
         ax.axhline(report['chance'], color='grey', linestyle='--', linewidth=1, label='chance')
         ax.set_title(f'{report["task"]}: {label}')
         ax.set_xlabel('episode time, s (teacher-forced)')

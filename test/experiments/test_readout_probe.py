@@ -430,7 +430,7 @@ def test_the_long_horizon_probe_reads_the_cue_and_the_start_pad(tmp_path, capsys
     # The curve: the same read-outs at ticks 0 and 1 on the way, the decision tick last. At
     # tick 0 nothing is written yet: both memory states the same in every episode.
     curve = report['curve']
-    assert curve['ticks'] == [0, 1, 2]
+    assert curve['ticks'] == [0, 1, 2] and curve['seconds'] == [0.0, 0.1, 0.2]
     for label in ('start_pad', 'cue'):
         frame = curve['held_out_accuracy'][label]['frame_memory_state']
         assert frame[0] == 0.333 and frame[2] == 1.0, label

@@ -17,6 +17,11 @@ touch back: the forty-seventh attempt's policies still failed the spatial half f
 episode's first 2 s are the same move to READY (the episodes part at frame 22), so training
 start slots must walk past it (forty-eighth attempt: with 40 frames 36 of 60 pick the block up,
 and after a correct return the last reach still lands between two blocks, whatever the cue).
+That reach is blind: the light is on only in the first chunk write (tick 0), and on a backbone
+pretrained on these frames the cue is 3 % of that write's variance (the block's pad 97 %); the
+next write, as heavy whatever the EMA weight b, buries it, and from 12 s on no stage of the
+policy names the cue (``remem-vla probe --task long_horizon --decision-tick 533 --curve ...``,
+forty-ninth attempt).
 """
 from __future__ import annotations
 
