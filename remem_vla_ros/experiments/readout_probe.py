@@ -579,8 +579,10 @@ def plot_curve(report: dict[str, Any], path) -> None:
     fig, axes = plt.subplots(1, len(labels), figsize=(5.5 * len(labels), 3.8), squeeze=False)
     for ax, label in zip(axes[0], labels):
         for stage in CURVE_STAGES:
-            values = [np.nan if v is None else v for v in curve['held_out_accuracy'][label][stage]]
-            ax.plot(curve['seconds'], values, marker='o', markersize=3, label=stage.replace('_', ' '))
+            values = [np.nan if v is None else v
+                      for v in curve['held_out_accuracy'][label][stage]]
+            ax.plot(curve['seconds'], values, marker='o', markersize=3,
+                    label=stage.replace('_', ' '))
         ax.axhline(report['chance'], color='grey', linestyle='--', linewidth=1, label='chance')
         ax.set_title(f'{report["task"]}: {label}')
         ax.set_xlabel('episode time, s (teacher-forced)')
