@@ -505,9 +505,11 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
         observation = {'images': images[:, t], 'instructions': instructions,
                        'state': states[:, t]}
         if t in curve_ticks:
-            passing = _stages(policy, observation, memory)[1]
-            curve.append((per_stage(passing, held_out_accuracy, 3),
-                          per_stage(passing, signal_share, 4)))
+            passing, features = _stages(policy, observation, memory)
+            curve.append((per_stage(features, held_out_accuracy, 3),
+                          per_stage(features, signal_share, 4)))
+            memory = passing['next_memory']       # the trace took this tick's step
+            continue
         _, memory, _ = policy.sample_actions(observation, memory, steps=1)   # chunk unused
     observation = {'images': images[:, tick], 'instructions': instructions,
                    'state': states[:, tick]}

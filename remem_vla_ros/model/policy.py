@@ -262,17 +262,20 @@ class ReMemVLA(nn.Module):
                 'fed_back_qt': float(out.norm(dim=-1).mean())}
 
     @torch.no_grad()
-    def trace(self, observation: dict[str, Any], memory: MemoryState) -> dict[str, torch.Tensor]:
+    def trace(self, observation: dict[str, Any], memory: MemoryState) -> dict[str, Any]:
         """One tick's intermediate tensors, for probes (experiments/pad_probe.py): the backbone's
         outputs at every query position (B, N, D), the connector's action and hindsight
-        features (B, N_a, W), (B, N_i, W) and the action head's condition (B, M, W)."""
-        hidden, fed, _ = self._backbone_step(observation['images'], observation['instructions'],
-                                             memory)
+        features (B, N_a, W), (B, N_i, W) and the action head's condition (B, M, W); and
+        ``next_memory``, the memory this tick leaves (as ``sample_actions`` returns it), so a
+        probe that walks an episode need not run the tick twice."""
+        hidden, fed, next_memory = self._backbone_step(observation['images'],
+                                                       observation['instructions'], memory)
         action_features, hindsight_features, *_ = self._connect(hidden, fed)
         condition = self.action_head.condition(
             action_features, self._state(observation, hidden.shape[0]))
         return {'backbone': hidden, 'action_features': action_features,
-                'hindsight_features': hindsight_features, 'condition': condition}
+                'hindsight_features': hindsight_features, 'condition': condition,
+                'next_memory': next_memory}
 
     # -- bookkeeping -------------------------------------------------------------------------
 
