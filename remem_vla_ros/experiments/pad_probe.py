@@ -197,7 +197,7 @@ def probe(checkpoint: str, seed: int = 100_000, draws: int = 8, task: str = 'spa
     memory = policy.initial_memory(len(values))
     remembered = {}
     for tick in range(1, config.memory.chunk_interval + 2):
-        _, memory, _ = policy.sample_actions(first, memory, steps=1)   # the chunk is not used
+        memory = policy.advance_memory(images, instructions, memory)
         if tick in (6, config.memory.chunk_interval + 1):
             remembered[f'after_{tick}_ticks'] = {'frame': _relative(memory.frame),
                                                  'chunk': _relative(memory.chunk)}

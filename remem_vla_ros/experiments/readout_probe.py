@@ -510,7 +510,7 @@ def readout_probe(checkpoint: str, tick: int = 135, per_answer: int = 20, seed: 
                           per_stage(features, signal_share, 4)))
             memory = passing['next_memory']       # the trace took this tick's step
             continue
-        _, memory, _ = policy.sample_actions(observation, memory, steps=1)   # chunk unused
+        memory = policy.advance_memory(observation['images'], instructions, memory)
     observation = {'images': images[:, tick], 'instructions': instructions,
                    'state': states[:, tick]}
     trace, stages = _stages(policy, observation, memory)
