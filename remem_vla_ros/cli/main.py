@@ -493,7 +493,8 @@ def _pretrain_backbone(args: argparse.Namespace) -> int:
                                 opening_frames=args.opening_frames,
                                 opening_share=args.opening_share,
                                 plateau_loss=args.plateau_loss,
-                                carry_ramp=args.carry_ramp, text_weight=args.text_weight)
+                                carry_ramp=args.carry_ramp, carry_steps=args.carry_steps,
+                                carry_beta=args.carry_beta, text_weight=args.text_weight)
         record = pretrain(args.dataset, args.out, policy_config, config,
                           progress=not args.no_progress)
     except (ConfigError, PretrainError, FileNotFoundError) as error:
@@ -1022,6 +1023,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help='the share of the steps over which the carried vectors (what memory '
                      'feeds back) fade in from 0; fed at full scale from the start, most runs '
                      f'stayed at the mean frame ({recipe.carry_ramp:.2f}; 0: from the start)')
+    pre.add_argument('--carry-steps', type=int, default=recipe.carry_steps, metavar='N',
+                     help='passes per sample, each on a fresh frame and fed the EMA of the '
+                     'last output and its input (--carry-beta), as memory writes follow each '
+                     'other; each pass decodes what the first was fed, so the backbone keeps '
+                     f'it over N writes ({recipe.carry_steps}: one write; N times the time)')
+    pre.add_argument('--carry-beta', type=float, default=recipe.carry_beta, metavar='B',
+                     help='the EMA weight b of those passes, the policy\'s memory.chunk_beta '
+                     f'({recipe.carry_beta:g})')
     pre.add_argument('--text-weight', type=float, default=recipe.text_weight, metavar='W',
                      help='weight of the text objective, the readouts at the action queries '
                      'decoding the instruction, so that the frozen backbone shows what it says '

@@ -25,6 +25,13 @@ write the image into any trailing token whatever it carries, and to keep what it
 language model's residual stream keeps a token's identity in the same way). The decoders and
 readout vectors are thrown away; only the backbone's weights are written.
 
+With ``carry_steps`` N > 1 each sample takes N passes, as N memory writes follow each other in
+an episode: every later pass sees fresh frames and is fed what the memory update would feed,
+b x the last pass's output + (1 - b) x what that pass was fed (b = ``carry_beta``), and every
+pass's output must still decode the vector the first was fed. One pass only asks a write to
+keep what it was fed, in coordinates of its own; the decoder shared over N passes asks the
+writes to keep it in the same ones, as a chain of writes over a long wait needs.
+
 The carried vectors are faded in over the first third of the steps (``carry_ramp``): fed at
 full scale from step 0, they made the readouts' attention random before it had learnt where to
 look, and most runs stayed at the mean frame (BENCHMARKS.md, thirty-fourth attempt).
@@ -238,17 +245,29 @@ def _attempt(bank: FrameBank, mean: torch.Tensor, seeded: BackboneConfig, views:
         carried = (torch.randn(B, R, D, generator=g) * torch.rand(B, R, 1, generator=g)
                    * carry_scale(step, config))
         instructions = [bank.instructions[int(i)] for i in pick]
-        out_rows = backbone.trainable_pass(images, instructions, objective.readouts + carried)
-        rows = torch.stack([torch.randperm(R, generator=g)[:config.decoded_readouts]
-                            for _ in range(B)])                               # (B, r)
-        decoded = objective.image(out_rows.gather(1, rows[..., None].expand(-1, -1, D)))
-        target = _targets(images, config.target_size, mean)[:, None].expand_as(decoded)
-        image_loss = F.mse_loss(decoded, target) / target_var
-        carry_loss = F.mse_loss(objective.carry(out_rows), carried) * 3.0   # E[rand^2] = 1/3
+        fed = objective.readouts + carried
+        image_loss = carry_loss = 0.0
+        for carry_pass in range(config.carry_steps):
+            if carry_pass:      # a later write: a fresh frame, fed the EMA memory would feed
+                pick = torch.randint(len(bank), (B,), generator=g)
+                images = bank.images[pick]
+                instructions = [bank.instructions[int(i)] for i in pick]
+                fed = config.carry_beta * out_rows + (1 - config.carry_beta) * fed
+            out_rows = backbone.trainable_pass(images, instructions, fed)
+            if carry_pass == 0:
+                first_rows, first_instructions = out_rows, instructions
+            rows = torch.stack([torch.randperm(R, generator=g)[:config.decoded_readouts]
+                                for _ in range(B)])                           # (B, r)
+            decoded = objective.image(out_rows.gather(1, rows[..., None].expand(-1, -1, D)))
+            target = _targets(images, config.target_size, mean)[:, None].expand_as(decoded)
+            image_loss = image_loss + F.mse_loss(decoded, target) / target_var
+            # Every pass decodes what the first was fed.  E[rand^2] = 1/3.
+            carry_loss = carry_loss + F.mse_loss(objective.carry(out_rows), carried) * 3.0
+        image_loss, carry_loss = image_loss / config.carry_steps, carry_loss / config.carry_steps
         loss = image_loss + config.carry_weight * carry_loss
         if config.text_weight > 0:
-            ids, mask = backbone.tokenize(instructions, images.device)
-            text = text_loss(objective, out_rows[:, :config.decoded_readouts], ids, mask)
+            ids, mask = backbone.tokenize(first_instructions, images.device)
+            text = text_loss(objective, first_rows[:, :config.decoded_readouts], ids, mask)
             loss = loss + config.text_weight * text
         optimizer.zero_grad(set_to_none=True)
         loss.backward()

@@ -32,6 +32,13 @@ class PretrainConfig:
     # the sequential and long_horizon frames did (BENCHMARKS.md, thirty-fourth attempt).
     # 0: full scale from the start (the recipe before).
     carry_ramp: float = 1 / 3
+    # Passes per sample, each on a fresh frame and fed the EMA of the last pass's output and
+    # what it was fed (b = carry_beta, the policy's memory update); every pass decodes the
+    # vector the first was fed. 1: one pass, the carry of a single write. A long wait takes
+    # many writes, and with one pass the first write's cue was gone from the chunk memory
+    # within 12 s of long_horizon's 53 (BENCHMARKS.md, forty-ninth and fiftieth attempts).
+    carry_steps: int = 1
+    carry_beta: float = 0.5
     # Weight of the text objective: the first decoded_readouts outputs decode the instruction's
     # bytes. Without it the readouts need not read the instruction, and sequential's six
     # orders differed by 0.02-0.11 % at the policy's rows (with it 50-103 % at the action rows;
@@ -58,7 +65,7 @@ class PretrainConfig:
 
     def __post_init__(self) -> None:
         for name in ('steps', 'batch_size', 'readouts', 'decoded_readouts', 'target_size',
-                     'frames'):
+                     'frames', 'carry_steps'):
             if getattr(self, name) < 1:
                 raise PretrainError(f'{name} must be >= 1, got {getattr(self, name)}')
         if self.decoded_readouts > self.readouts:
@@ -72,6 +79,8 @@ class PretrainConfig:
                                 f'neither (got {self.opening_frames}, {self.opening_share})')
         if not 0 <= self.carry_ramp < 1:
             raise PretrainError(f'carry_ramp must be in [0, 1), got {self.carry_ramp}')
+        if not 0 < self.carry_beta <= 1:
+            raise PretrainError(f'carry_beta must be in (0, 1], got {self.carry_beta}')
         if not self.text_weight >= 0:
             raise PretrainError(f'text_weight must be >= 0, got {self.text_weight}')
         if self.lr <= 0:

@@ -144,6 +144,13 @@ def test_bad_inputs_are_clear_errors_that_write_nothing(pretrained, tmp_path, ca
     assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
                  str(tmp_path / 'c'), '--carry-ramp', '1', '--no-progress']) == 1
     assert 'carry_ramp must be in [0, 1)' in capsys.readouterr().err
+    assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
+                 str(tmp_path / 'c'), '--carry-steps', '0', '--no-progress']) == 1
+    assert 'carry_steps must be >= 1' in capsys.readouterr().err
+    for beta in ('0', '1.5'):
+        assert main(['pretrain-backbone', '--dataset', str(tmp_path / 'one'), '--out',
+                     str(tmp_path / 'c'), '--carry-beta', beta, '--no-progress']) == 1
+        assert 'carry_beta must be in (0, 1]' in capsys.readouterr().err
     assert not (tmp_path / 'c').exists()
 
 
@@ -166,6 +173,29 @@ def test_the_carried_vectors_fade_in_over_the_first_third_of_the_steps(tmp_path,
     width = preset('tiny').backbone.width
     assert len(fed) == SHORT.steps
     assert fed[0] < 0.05 * width ** 0.5 < 0.2 * width ** 0.5 < fed[-1]
+
+
+def test_carry_steps_feed_each_later_pass_the_memory_update_on_a_fresh_frame(tmp_path,
+                                                                            monkeypatch):
+    """With carry_steps 2 each sample takes two passes, as two memory writes follow each
+    other: the second on other frames, fed b x the first's output + (1 - b) x what it was fed."""
+    calls = []
+    original = backbone_pretraining.TinyBackbone.trainable_pass
+
+    def recording(self, images, instructions, queries):
+        out = original(self, images, instructions, queries)
+        calls.append((images.clone(), queries.detach().clone(), out.detach().clone()))
+        return out
+    monkeypatch.setattr(backbone_pretraining.TinyBackbone, 'trainable_pass', recording)
+    dataset = write_dataset(tmp_path / 'ds', lengths=(6, 5, 7), size=32)
+    config = replace(SHORT, steps=12, plateau_step=12, carry_steps=2, carry_beta=0.3)
+    record = pretrain(dataset, tmp_path / 'b', preset('tiny').replace(**SHORT_TEXT), config)
+    assert record['recipe']['carry_steps'] == 2 and record['recipe']['carry_beta'] == 0.3
+    assert len(calls) == 2 * config.steps
+    for (_, fed, out), (_, later_fed, _) in zip(calls[::2], calls[1::2]):
+        assert torch.allclose(later_fed, 0.3 * out + 0.7 * fed, atol=1e-6)
+    assert any(not torch.equal(a[0], b[0]) for a, b in zip(calls[::2], calls[1::2]))
+    assert all(row['carry'] > 0 for row in record['losses'])
 
 
 def test_the_text_objective_makes_the_action_rows_show_the_instruction(tmp_path, capsys):
