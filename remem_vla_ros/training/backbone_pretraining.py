@@ -30,7 +30,8 @@ an episode: every later pass sees fresh frames and is fed what the memory update
 b x the last pass's output + (1 - b) x what that pass was fed (b = ``carry_beta``), and every
 pass's output must still decode the vector the first was fed. One pass only asks a write to
 keep what it was fed, in coordinates of its own; the decoder shared over N passes asks the
-writes to keep it in the same ones, as a chain of writes over a long wait needs.
+writes to keep it in the same ones, as a chain of writes over a long wait needs. Measured on
+long_horizon, 2 passes kept the cue no longer than 1 (BENCHMARKS.md, fiftieth attempt).
 
 The carried vectors are faded in over the first third of the steps (``carry_ramp``): fed at
 full scale from step 0, they made the readouts' attention random before it had learnt where to

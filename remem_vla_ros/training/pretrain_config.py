@@ -35,8 +35,8 @@ class PretrainConfig:
     # Passes per sample, each on a fresh frame and fed the EMA of the last pass's output and
     # what it was fed (b = carry_beta, the policy's memory update); every pass decodes the
     # vector the first was fed. 1: one pass, the carry of a single write. A long wait takes
-    # many writes, and with one pass the first write's cue was gone from the chunk memory
-    # within 12 s of long_horizon's 53 (BENCHMARKS.md, forty-ninth and fiftieth attempts).
+    # many writes; on long_horizon 2 passes kept its cue in the chunk memory no longer than 1
+    # (0.53 and 0.58 at the touch 51 s on; BENCHMARKS.md, fiftieth attempt).
     carry_steps: int = 1
     carry_beta: float = 0.5
     # Weight of the text objective: the first decoded_readouts outputs decode the instruction's
